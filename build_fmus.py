@@ -1,0 +1,46 @@
+"""Build the four towfmu FMUs into fmus/ (or --out DIR).
+
+    python build_fmus.py [--out DIR] [--force] [NAME ...]
+
+FMUs whose sources did not change are skipped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        from towfmu.build import BuildError, build_all
+        from towfmu.fmu_catalog import FMUS, default_fmu_dir
+    except ImportError as exc:
+        print(f"error: cannot import towfmu ({exc}); install it first: pip install -e .", file=sys.stderr)
+        return 2
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("names", nargs="*", metavar="NAME", help=f"FMUs to build (default all: {', '.join(FMUS)})")
+    parser.add_argument("--out", type=Path, default=None, help=f"output folder (default {default_fmu_dir()})")
+    parser.add_argument("--force", action="store_true", help="rebuild even if the sources did not change")
+    args = parser.parse_args(argv)
+    unknown = [n for n in args.names if n not in FMUS]
+    if unknown:
+        print(f"error: names: unknown FMU {unknown[0]!r}; known: {', '.join(FMUS)}", file=sys.stderr)
+        return 2
+    t0 = time.perf_counter()
+    try:
+        outcomes = build_all(args.out, args.names or tuple(FMUS), force=args.force)
+    except BuildError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 1
+    for o in outcomes:
+        print(f"{'built  ' if o.built else 'skipped'} {o.identifier:<13} {o.path}{'' if o.built else '  (up to date)'}")
+    print(f"{sum(o.built for o in outcomes)} built, {sum(not o.built for o in outcomes)} up to date, "
+          f"in {time.perf_counter() - t0:.1f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,122 @@
+"""How a macro step is taken. Each algorithm works on a prebuilt Coupling.
+
+Contract: ``start(c)`` runs once after initialisation; ``step(c, t, h)``
+advances every instance from t to t + h and leaves the coupling's cached
+values at t + h (what observers record and guards check).
+
+- GaussSeidel: exchange in feedthrough order, then step all (first order in h).
+- Jacobi: step all, then exchange what was read (values one step late), as
+  libcosim and ecos do; ``initial_propagation`` chooses whether the initial
+  outputs are propagated through the connections before the first step
+  (libcosim) or the inputs keep their start values (ecos).
+- SecondOrder (default): a predictor-corrector. The dynamic instances are
+  saved (FMU get state), stepped with the inputs of the start of the step,
+  the feedthrough instances evaluated at the predicted end, then the dynamic
+  instances are rolled back and stepped again holding the mean of the start
+  and predicted end inputs (a trapezoidal hold: second order in h).
+"""
+
+from __future__ import annotations
+
+from typing import Dict, Type
+
+from .coupling import Coupling
+
+
+class Algorithm:
+    name = "abstract"
+
+    def start(self, c: Coupling) -> None:
+        c.exchange()
+
+    def step(self, c: Coupling, t: float, h: float) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def requirements(self, c: Coupling) -> None:
+        """Raise if the system cannot be run with this algorithm."""
+
+
+class GaussSeidel(Algorithm):
+    name = "gauss-seidel"
+
+    def step(self, c: Coupling, t: float, h: float) -> None:
+        for node in c.all:
+            node.instance.do_step(t, h)
+        c.exchange()
+
+
+class Jacobi(Algorithm):
+    name = "jacobi"
+
+    def __init__(self, initial_propagation: bool = True) -> None:
+        self.initial_propagation = initial_propagation
+
+    def start(self, c: Coupling) -> None:
+        if self.initial_propagation:
+            c.exchange()
+        else:
+            c.read_all()
+
+    def step(self, c: Coupling, t: float, h: float) -> None:
+        for node in c.all:
+            node.instance.do_step(t, h)
+        c.read_all()
+        c.write_all()
+
+
+class SecondOrder(Algorithm):
+    name = "second-order"
+
+    def __init__(self, corrections: int = 1) -> None:
+        if corrections < 1:
+            raise ValueError("corrections must be at least 1")
+        self.corrections = corrections
+
+    def requirements(self, c: Coupling) -> None:
+        from ..errors import SimulationError
+
+        for node in c.dynamic:
+            if not node.instance.can_get_set_state:
+                raise SimulationError(
+                    f"the second-order coupling rolls {node.name} back, but its FMU cannot get/set its state; "
+                    "use master 'gauss-seidel'"
+                )
+
+    def step(self, c: Coupling, t: float, h: float) -> None:
+        dynamic = c.dynamic
+        start_inputs = [list(node.inputs.values) for node in dynamic]
+        states = [node.instance.get_state() for node in dynamic]
+        try:
+            for node in dynamic:
+                node.instance.do_step(t, h)
+            for _ in range(self.corrections):
+                c.read_dynamic()
+                c.propagate()
+                for node, u0, state in zip(dynamic, start_inputs, states):
+                    node.pull()
+                    vals = node.inputs.values
+                    for i, a in enumerate(u0):
+                        vals[i] = 0.5 * (a + vals[i])
+                    node.instance.set_state(state)
+                    node.instance.write(node.inputs)
+                    node.instance.do_step(t, h)
+        finally:
+            for node, state in zip(dynamic, states):
+                node.instance.free_state(state)
+        for node in c.feedthrough:
+            node.instance.do_step(t, h)
+        c.exchange()
+
+
+ALGORITHMS: Dict[str, Type[Algorithm]] = {
+    GaussSeidel.name: GaussSeidel,
+    Jacobi.name: Jacobi,
+    SecondOrder.name: SecondOrder,
+}
+
+
+def make_algorithm(name: str) -> Algorithm:
+    try:
+        return ALGORITHMS[name]()
+    except KeyError:
+        raise ValueError(f"unknown master algorithm {name!r}; known: {', '.join(ALGORITHMS)}") from None

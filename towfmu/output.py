@@ -1,0 +1,272 @@
+"""Output of a run: the time-series CSV, the thesis' plots and a short summary.
+
+The functions take any ``result`` with the attributes of the co-simulation
+master's result: ``time`` (n,), ``signals`` (dict of (n,) arrays keyed by
+:data:`SIGNAL_NAMES`, angles in radians), ``completed``, ``message``,
+``stop_time_reached``, ``wall_time`` [s] and ``algorithm``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from towfmu.scenario import STATE_NAMES
+
+if TYPE_CHECKING:
+    from towfmu.scenario import Scenario
+
+__all__ = [
+    "CSV_COLUMNS",
+    "PLOTS",
+    "SIGNAL_NAMES",
+    "Summary",
+    "format_summary",
+    "motion_trend",
+    "summarize",
+    "write_plots",
+    "write_timeseries_csv",
+]
+
+#: Signals of a result: the states, the rudder angle delta and the towline angle gamma [rad].
+SIGNAL_NAMES = (*STATE_NAMES, "delta", "gamma")
+#: Columns of ``timeseries.csv``, in order.
+CSV_COLUMNS = ("time", *SIGNAL_NAMES)
+
+#: The plots of the thesis (Figs. 4-8 and 9-13): file stem -> (title, y label, signals, in degrees).
+PLOTS: dict[str, tuple[str, str, tuple[str, ...], bool]] = {
+    "offsets": ("Ship offsets vs. time", "offset y [ship lengths]", ("y1", "y2"), False),
+    "rudder": ("Leading ship rudder angle vs. time", "rudder angle delta [deg]", ("delta",), True),
+    "towline": ("Towline angle vs. time", "towline angle gamma [deg]", ("gamma",), True),
+    "heading_leading": ("Leading ship heading angle vs. time", "heading psi1 [deg]", ("psi1",), True),
+    "heading_trailing": ("Trailing ship heading angle vs. time", "heading psi2 [deg]", ("psi2",), True),
+}
+_LABELS = {
+    "y1": "y1 (leading, SLICE)",
+    "y2": "y2 (trailing, Kaimalino)",
+    "delta": "delta",
+    "gamma": "gamma",
+    "psi1": "psi1",
+    "psi2": "psi2",
+}
+
+
+def _signals(result: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+    time = np.asarray(result.time, dtype=float).reshape(-1)
+    out = {}
+    for name in SIGNAL_NAMES:
+        if name not in result.signals:
+            raise KeyError(f"the result has no signal {name!r}")
+        arr = np.asarray(result.signals[name], dtype=float).reshape(-1)
+        if arr.shape != time.shape:
+            raise ValueError(f"signal {name!r} has {arr.size} samples, time has {time.size}")
+        out[name] = arr
+    return time, out
+
+
+# --------------------------------------------------------------------------- CSV
+
+
+def write_timeseries_csv(result: Any, path: str | Path) -> Path:
+    """Write ``time`` and every signal (angles in radians) to a CSV file, full precision.
+
+    Columns: :data:`CSV_COLUMNS`; one row per output time; returns the path.
+    """
+    path = Path(path)
+    time, signals = _signals(result)
+    table = np.column_stack([time, *(signals[n] for n in SIGNAL_NAMES)]) if time.size else np.empty((0, 11))
+    path.parent.mkdir(parents=True, exist_ok=True)
+    np.savetxt(path, table, fmt="%.17g", delimiter=",", header=",".join(CSV_COLUMNS), comments="")
+    return path
+
+
+def read_timeseries_csv(path: str | Path) -> dict[str, np.ndarray]:
+    """Read a CSV written by :func:`write_timeseries_csv` back as {column: array}."""
+    with open(path, encoding="utf-8") as fh:
+        header = fh.readline().strip().split(",")
+    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    if data.size == 0:
+        data = np.empty((0, len(header)))
+    return {name: data[:, j] for j, name in enumerate(header)}
+
+
+# --------------------------------------------------------------------------- plots
+
+
+def write_plots(result: Any, out_dir: str | Path, title: str | None = None) -> list[Path]:
+    """Write the thesis' five plots as PNGs into ``out_dir``; returns their paths.
+
+    offsets.png (y1, y2 [ship lengths]), rudder.png (delta [deg]), towline.png
+    (gamma [deg]), heading_leading.png (psi1 [deg]), heading_trailing.png (psi2
+    [deg]), against nondimensional time. ``title`` (e.g. the scenario name)
+    prefixes each plot's title. A run that stopped early is marked.
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    time, signals = _signals(result)
+    stopped_early = not getattr(result, "completed", True)
+    paths = []
+    for stem, (caption, ylabel, names, degrees) in PLOTS.items():
+        fig = Figure(figsize=(7.0, 4.0), layout="constrained")
+        FigureCanvasAgg(fig)  # no pyplot: no global state, no GUI backend
+        ax = fig.add_subplot()
+        for name in names:
+            y = np.degrees(signals[name]) if degrees else signals[name]
+            ax.plot(time, y, label=_LABELS.get(name, name), linewidth=1.2)
+        if stopped_early and time.size:
+            ax.axvline(time[-1], color="tab:red", linestyle="--", linewidth=0.8, label="run stopped")
+        ax.set_xlabel("time t [ship lengths at towing speed]")
+        ax.set_ylabel(ylabel)
+        ax.set_title(f"{title}: {caption}" if title else caption)
+        ax.grid(True, alpha=0.3)
+        if len(names) > 1 or stopped_early:
+            ax.legend(loc="best", fontsize="small")
+        path = out_dir / f"{stem}.png"
+        fig.savefig(path, dpi=110)
+        paths.append(path)
+    return paths
+
+
+# --------------------------------------------------------------------------- trend and summary
+
+
+def motion_trend(time: Sequence[float] | np.ndarray, y: Any, tolerance: float = 0.1) -> str:
+    """Whether oscillations of ``y`` die out: "decays", "grows", "steady" or "too short".
+
+    ``y`` is one signal (n,) or several (k, n) (then the envelope is over all
+    of them). Compares the peak |y| over the last quarter of the time span
+    with the peak over the second quarter (the first quarter holds the
+    transient of the initial condition): a ratio below ``1 - tolerance`` is
+    "decays", above ``1 + tolerance`` "grows", otherwise "steady". All zero
+    is "steady"; fewer than 8 samples is "too short".
+    """
+    t = np.asarray(time, dtype=float).reshape(-1)
+    a = np.abs(np.atleast_2d(np.asarray(y, dtype=float)))
+    if a.shape[-1] != t.size:
+        raise ValueError(f"y has {a.shape[-1]} samples, time has {t.size}")
+    if t.size < 8 or not t[-1] > t[0]:
+        return "too short"
+    t0, span = t[0], t[-1] - t[0]
+    second = (t >= t0 + 0.25 * span) & (t <= t0 + 0.5 * span)
+    last = t >= t0 + 0.75 * span
+    early = float(a[:, second].max())
+    late = float(a[:, last].max())
+    if not (math.isfinite(early) and math.isfinite(late)):
+        return "grows"
+    if early == 0.0:
+        return "steady" if late == 0.0 else "grows"
+    ratio = late / early
+    if ratio < 1.0 - tolerance:
+        return "decays"
+    if ratio > 1.0 + tolerance:
+        return "grows"
+    return "steady"
+
+
+@dataclass(frozen=True)
+class Summary:
+    """Key numbers of a run. Offsets in ship lengths, angles in degrees, times
+    nondimensional except ``wall_time`` [s]."""
+
+    name: str
+    algorithm: str
+    step_size: float
+    stop_time: float
+    t_end: float
+    completed: bool
+    message: str
+    gains: tuple[float, float, float, float] | None
+    final_y1: float
+    final_y2: float
+    peak_y1: float
+    peak_y2: float
+    peak_delta_deg: float
+    peak_gamma_deg: float
+    rudder_limit_deg: float
+    rudder_saturated: bool
+    trend: str
+    wall_time: float
+    n_samples: int
+
+
+def _peak(x: np.ndarray) -> float:
+    return float(np.max(np.abs(x))) if x.size else math.nan
+
+
+def _final(x: np.ndarray) -> float:
+    return float(abs(x[-1])) if x.size else math.nan
+
+
+def summarize(
+    result: Any, scenario: Scenario, gains: tuple[float, float, float, float] | None = None
+) -> Summary:
+    """The key numbers of ``result``, a run of ``scenario`` (``gains``: the resolved gains, if known)."""
+    time, s = _signals(result)
+    limit_deg = math.degrees(scenario.controller.rudder_limit)
+    peak_delta = math.degrees(_peak(s["delta"]))
+    t_end = float(getattr(result, "stop_time_reached", time[-1] if time.size else 0.0))
+    return Summary(
+        name=scenario.name,
+        algorithm=str(getattr(result, "algorithm", scenario.simulation.master)),
+        step_size=scenario.simulation.step_size,
+        stop_time=scenario.simulation.stop_time,
+        t_end=t_end,
+        completed=bool(result.completed),
+        message=str(getattr(result, "message", "")),
+        gains=gains if gains is not None else scenario.controller.gains,
+        final_y1=_final(s["y1"]),
+        final_y2=_final(s["y2"]),
+        peak_y1=_peak(s["y1"]),
+        peak_y2=_peak(s["y2"]),
+        peak_delta_deg=peak_delta,
+        peak_gamma_deg=math.degrees(_peak(s["gamma"])),
+        rudder_limit_deg=limit_deg,
+        rudder_saturated=bool(peak_delta >= limit_deg * (1.0 - 1e-9)),
+        trend=motion_trend(time, np.vstack([s["y1"], s["y2"]])) if time.size else "too short",
+        wall_time=float(getattr(result, "wall_time", math.nan)),
+        n_samples=int(time.size),
+    )
+
+
+_TREND_TEXT = {
+    "decays": "decays (the offsets' envelope shrinks: stable)",
+    "grows": "grows (the offsets' envelope widens: unstable)",
+    "steady": "steady (the offsets' envelope neither shrinks nor widens by 10%)",
+    "too short": "too short a run to tell",
+}
+
+
+def format_summary(summary: Summary) -> str:
+    """The summary as a few lines of text for the terminal."""
+    s = summary
+    lines = [
+        f"scenario     {s.name}",
+        f"master       {s.algorithm}, step {s.step_size:g}, to t = {s.stop_time:g}",
+    ]
+    if s.gains is not None:
+        lines.append(
+            "gains        "
+            + ", ".join(f"{n} = {k:.6g}" for n, k in zip(("k_psi", "k_v", "k_r", "k_y"), s.gains))
+        )
+    if s.completed:
+        lines.append(f"run          completed to t = {s.t_end:g}")
+    else:
+        lines.append(f"run          STOPPED EARLY at t = {s.t_end:g}: {s.message}")
+    sat = f" (saturated at the {s.rudder_limit_deg:.3g} deg limit)" if s.rudder_saturated else ""
+    lines += [
+        f"|y1|         final {s.final_y1:.4g}, peak {s.peak_y1:.4g} ship lengths",
+        f"|y2|         final {s.final_y2:.4g}, peak {s.peak_y2:.4g} ship lengths",
+        f"|delta|      peak {s.peak_delta_deg:.4g} deg{sat}",
+        f"|gamma|      peak {s.peak_gamma_deg:.4g} deg",
+        f"motion       {_TREND_TEXT.get(s.trend, s.trend)}",
+        f"wall time    {s.wall_time:.3g} s",
+    ]
+    return "\n".join(lines)

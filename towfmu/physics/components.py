@@ -1,0 +1,243 @@
+"""The four co-simulation components as plain Python objects.
+
+Each class holds one FMU's parameters, held inputs and states, and knows how
+to initialise, step, and save/restore itself; ``variables()`` lists its FMI
+interface as plain data (name, causality, variability, description, unit,
+and for outputs the inputs they feed through from). The FMU scripts in
+``towfmu/fmu_sources`` only register these variables with pythonfmu and
+forward the FMI calls, so the physics stays in this package.
+
+Units: nondimensional, angles in radians (see descriptions.py).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import List, Optional, Sequence, Tuple
+
+from .descriptions import HULL_COEFFICIENTS, HULL_STATES, RUDDER_COEFFICIENTS
+from .equations import LEADING, TRAILING, hull_coefficients, rudder_command, towline_sin_gamma
+from .integration import advance_hull, hull_rates, substep_count
+from .ships import KAIMALINO, SLICE, ShipData
+
+
+@dataclass(frozen=True)
+class VariableSpec:
+    """One FMI variable: causality in {parameter, input, output};
+    variability in {fixed, tunable, continuous, discrete}; type 'Real',
+    'Integer' or 'Boolean'; depends_on lists, for an output, the inputs it
+    depends on directly (feedthrough), () for none."""
+
+    name: str
+    causality: str
+    description: str
+    unit: str = "1"
+    variability: str = "continuous"
+    type: str = "Real"
+    depends_on: Tuple[str, ...] = ()
+
+
+def _param(name: str, description: str, unit: str = "1") -> VariableSpec:
+    return VariableSpec(name, "parameter", description, unit, "fixed")
+
+
+class Hull:
+    """One hull: states (v, r, psi, y); inputs tension, gamma (and delta with a rudder).
+
+    role: LEADING (towline attached `attachment` = xp1 aft of amidships, rudder)
+    or TRAILING (towline attached `attachment` = xp2 forward of amidships).
+    """
+
+    def __init__(self, role: str, ship: ShipData) -> None:
+        if role not in (LEADING, TRAILING):
+            raise ValueError(f"role must be {LEADING!r} or {TRAILING!r}")
+        self.role = role
+        self.has_rudder = role == LEADING
+        for name in HULL_COEFFICIENTS:
+            setattr(self, name, getattr(ship, name))
+        if self.has_rudder:
+            self.Ydelta, self.Ndelta = ship.Ydelta, ship.Ndelta
+        self.attachment = 0.5
+        self.max_substep = 0.01
+        self.v_start = self.r_start = self.psi_start = self.y_start = 0.0
+        self.tension = 0.0
+        self.gamma = 0.0
+        self.delta = 0.0
+        self.v = self.r = self.psi = self.y = 0.0
+        self._c = None
+
+    def variables(self) -> List[VariableSpec]:
+        where = "aft" if self.role == LEADING else "forward"
+        specs = [_param(n, d, u) for n, (d, u) in HULL_COEFFICIENTS.items()]
+        if self.has_rudder:
+            specs += [_param(n, d, u) for n, (d, u) in RUDDER_COEFFICIENTS.items()]
+        specs.append(_param("attachment", f"Towline attachment point, {where} of amidships", "L"))
+        specs.append(_param("max_substep", "Longest internal RK4 substep within a communication step"))
+        specs += [_param(f"{s}_start", f"Initial {d[0].lower()}{d[1:]}", u) for s, (d, u) in HULL_STATES.items()]
+        specs.append(VariableSpec("tension", "input", "Towline tension T, held across a step"))
+        specs.append(VariableSpec("gamma", "input", "Towline angle to the x axis, held across a step", "rad"))
+        inputs: Tuple[str, ...] = ("tension", "gamma")
+        if self.has_rudder:
+            specs.append(VariableSpec("delta", "input", "Rudder angle, held across a step", "rad"))
+            inputs += ("delta",)
+        specs += [VariableSpec(s, "output", d, u) for s, (d, u) in HULL_STATES.items()]
+        # The derivatives feed through from the inputs: the extractor reads them.
+        specs += [
+            VariableSpec(f"{s}_dot", "output", f"Time derivative of {s} at the current state and inputs", u, depends_on=inputs)
+            for s, (_d, u) in HULL_STATES.items()
+        ]
+        return specs
+
+    def _coefficients(self):
+        return hull_coefficients(
+            self.m, self.Iz, self.Yv, self.Yr, self.Nv, self.Nr,
+            self.Yvdot, self.Yrdot, self.Nvdot, self.Nrdot, self.u,
+        )
+
+    def _rudder_load(self) -> Tuple[float, float]:
+        if self.has_rudder:
+            return self.Ydelta * self.delta, self.Ndelta * self.delta
+        return 0.0, 0.0
+
+    def initialize(self) -> None:
+        """Called on leaving initialisation mode: fix the coefficients, set the states."""
+        self._c = self._coefficients()
+        self.v, self.r, self.psi, self.y = self.v_start, self.r_start, self.psi_start, self.y_start
+
+    def rates(self) -> Tuple[float, float, float, float]:
+        """(v', r', psi', y') at the current state and inputs."""
+        c = self._c or self._coefficients()
+        rY, rN = self._rudder_load()
+        return hull_rates(c, self.role, self.attachment, self.tension, self.gamma, rY, rN, self.v, self.r, self.psi)
+
+    def step(self, step_size: float) -> Optional[str]:
+        """Advance one communication step; returns an error message or None."""
+        rY, rN = self._rudder_load()
+        n = substep_count(step_size, self.max_substep)
+        state = advance_hull(
+            self._c, self.role, self.attachment, self.tension, self.gamma, rY, rN,
+            (self.v, self.r, self.psi, self.y), step_size, n,
+        )
+        if not all(math.isfinite(x) for x in state):
+            return f"{self.role} hull state is no longer finite: {state}"
+        self.v, self.r, self.psi, self.y = state
+        return None
+
+    def get_state(self) -> list:
+        """The states and held inputs: all that a rollback needs."""
+        return [self.v, self.r, self.psi, self.y, self.tension, self.gamma, self.delta]
+
+    def set_state(self, state: Sequence[float]) -> None:
+        self.v, self.r, self.psi, self.y, self.tension, self.gamma, self.delta = state
+
+
+class Towline:
+    """Towline geometry: gamma from the two hulls' offsets and headings (feedthrough)."""
+
+    def __init__(self) -> None:
+        self.length = 1.0
+        self.xp1 = 0.5
+        self.xp2 = 0.5
+        self.tension_parameter = 0.005
+        self.y1 = self.psi1 = self.y2 = self.psi2 = 0.0
+
+    def variables(self) -> List[VariableSpec]:
+        geometry = ("y1", "psi1", "y2", "psi2")
+        return [
+            _param("length", "Towline length l", "L"),
+            _param("xp1", "Attachment on the leading ship, aft of amidships", "L"),
+            _param("xp2", "Attachment on the trailing ship, forward of amidships", "L"),
+            _param("tension_parameter", "Towline tension T (constant: the trailing ship's resistance)"),
+            VariableSpec("y1", "input", "Lateral offset of the leading ship", "L"),
+            VariableSpec("psi1", "input", "Heading of the leading ship", "rad"),
+            VariableSpec("y2", "input", "Lateral offset of the trailing ship", "L"),
+            VariableSpec("psi2", "input", "Heading of the trailing ship", "rad"),
+            VariableSpec("gamma", "output", "Towline angle to the x axis, clamped to +-pi/2", "rad", depends_on=geometry),
+            VariableSpec("sin_gamma", "output", "sin(gamma) from the geometry; |sin_gamma| >= 1 is past 90 degrees",
+                         depends_on=geometry),
+            VariableSpec("tension", "output", "Towline tension T"),
+            VariableSpec("past_limit", "output", "True when the towline is at or past 90 degrees",
+                         type="Boolean", variability="discrete", depends_on=geometry),
+        ]
+
+    @property
+    def sin_gamma(self) -> float:
+        return towline_sin_gamma(self.y1, self.psi1, self.y2, self.psi2, self.length, self.xp1, self.xp2)
+
+    @property
+    def gamma(self) -> float:
+        s = self.sin_gamma
+        return math.asin(s) if -1.0 < s < 1.0 else math.copysign(0.5 * math.pi, s)
+
+    @property
+    def tension(self) -> float:
+        return self.tension_parameter
+
+    @property
+    def past_limit(self) -> bool:
+        return not abs(self.sin_gamma) < 1.0
+
+    def check(self) -> Optional[str]:
+        """An error message if the geometry is past the towline's limit, else None."""
+        if self.past_limit:
+            return f"towline angle past 90 degrees: |sin gamma| = {abs(self.sin_gamma):.6g} >= 1"
+        return None
+
+    def get_state(self) -> list:
+        return [self.y1, self.psi1, self.y2, self.psi2]
+
+    def set_state(self, state: Sequence[float]) -> None:
+        self.y1, self.psi1, self.y2, self.psi2 = state
+
+
+class Controller:
+    """Full-state feedback autopilot of the leading ship, saturated (feedthrough)."""
+
+    def __init__(self) -> None:
+        self.k_psi = self.k_v = self.k_r = self.k_y = 0.0
+        self.rudder_limit = 0.4
+        self.psi1 = self.v1 = self.r1 = self.y1 = 0.0
+
+    def variables(self) -> List[VariableSpec]:
+        state = ("psi1", "v1", "r1", "y1")
+        return [
+            _param("k_psi", "Gain on the heading psi1", "1"),
+            _param("k_v", "Gain on the sway velocity v1", "1"),
+            _param("k_r", "Gain on the yaw rate r1", "1"),
+            _param("k_y", "Gain on the lateral offset y1", "1"),
+            _param("rudder_limit", "Rudder saturation limit", "rad"),
+            VariableSpec("psi1", "input", "Heading of the leading ship", "rad"),
+            VariableSpec("v1", "input", "Sway velocity of the leading ship"),
+            VariableSpec("r1", "input", "Yaw rate of the leading ship", "rad"),
+            VariableSpec("y1", "input", "Lateral offset of the leading ship", "L"),
+            VariableSpec("delta", "output", "Rudder angle -(k_psi psi1 + k_v v1 + k_r r1 + k_y y1), saturated",
+                         "rad", depends_on=state),
+            VariableSpec("delta_demand", "output", "Rudder angle before saturation", "rad", depends_on=state),
+        ]
+
+    @property
+    def delta(self) -> float:
+        return rudder_command(self.psi1, self.v1, self.r1, self.y1, self.k_psi, self.k_v, self.k_r, self.k_y,
+                              self.rudder_limit)
+
+    @property
+    def delta_demand(self) -> float:
+        return rudder_command(self.psi1, self.v1, self.r1, self.y1, self.k_psi, self.k_v, self.k_r, self.k_y,
+                              math.inf)
+
+    def get_state(self) -> list:
+        return [self.psi1, self.v1, self.r1, self.y1]
+
+    def set_state(self, state: Sequence[float]) -> None:
+        self.psi1, self.v1, self.r1, self.y1 = state
+
+
+def leading_hull() -> Hull:
+    """The leading hull with SLICE's data (FMU defaults)."""
+    return Hull(LEADING, SLICE)
+
+
+def trailing_hull() -> Hull:
+    """The trailing hull with Kaimalino's data (FMU defaults)."""
+    return Hull(TRAILING, KAIMALINO)

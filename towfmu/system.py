@@ -1,0 +1,137 @@
+"""The coupled system as data: FMU instances, their parameters, the connections.
+
+This is the one place where the towing pair's topology is written down
+(:func:`towing_pair`); the master, the SSP writer and the extractor read it.
+A :class:`SystemDescription` knows nothing of fmpy: it is plain data, like
+libcosim's system structure.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import TYPE_CHECKING, Dict, Mapping, Optional, Sequence, Tuple
+
+from .physics.descriptions import HULL_COEFFICIENTS
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .scenario import Scenario
+
+#: The signals a run records, in the thesis' naming: name -> (instance, variable).
+PAIR_SIGNALS: Dict[str, Tuple[str, str]] = {
+    "y1": ("leading", "y"), "y2": ("trailing", "y"),
+    "psi1": ("leading", "psi"), "psi2": ("trailing", "psi"),
+    "v1": ("leading", "v"), "v2": ("trailing", "v"),
+    "r1": ("leading", "r"), "r2": ("trailing", "r"),
+    "delta": ("controller", "delta"), "gamma": ("towline", "gamma"),
+}
+
+#: The eight hull states in the thesis' order, as (instance, output, start parameter).
+THESIS_STATE_ORDER = ("v2", "r2", "v1", "r1", "y2", "y1", "psi2", "psi1")
+
+
+@dataclass(frozen=True)
+class Component:
+    """One FMU instance: fmu is the model identifier in fmu_catalog.FMUS."""
+
+    fmu: str
+    parameters: Mapping[str, float] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Connection:
+    """source (instance, output variable) -> target (instance, input variable)."""
+
+    source: Tuple[str, str]
+    target: Tuple[str, str]
+
+
+@dataclass(frozen=True)
+class Guard:
+    """Stop the run when |instance.variable| >= limit (checked at every exchange)."""
+
+    instance: str
+    variable: str
+    limit: float
+    message: str
+
+
+@dataclass(frozen=True)
+class SystemDescription:
+    """Instances, connections, recorded signals and guards of a co-simulation."""
+
+    components: Mapping[str, Component]
+    connections: Sequence[Connection]
+    signals: Mapping[str, Tuple[str, str]] = field(default_factory=dict)
+    guards: Sequence[Guard] = ()
+    name: str = "system"
+
+    def with_parameters(self, changes: Mapping[str, Mapping[str, float]]) -> "SystemDescription":
+        """A copy with some instances' parameters changed: {instance: {name: value}}."""
+        comps = dict(self.components)
+        for inst, params in changes.items():
+            comps[inst] = replace(comps[inst], parameters={**comps[inst].parameters, **params})
+        return replace(self, components=comps)
+
+    def validate(self) -> None:
+        """Raise ValueError if a connection names an unknown instance or feeds one input twice."""
+        seen = set()
+        for c in self.connections:
+            for inst, _ in (c.source, c.target):
+                if inst not in self.components:
+                    raise ValueError(f"connection {c.source} -> {c.target}: unknown instance {inst!r}")
+            if c.target in seen:
+                raise ValueError(f"input {c.target} is connected twice")
+            seen.add(c.target)
+
+
+def _connect(pairs: Sequence[Tuple[str, str]]) -> Tuple[Connection, ...]:
+    out = []
+    for src, dst in pairs:
+        s_inst, s_var = src.split(".")
+        d_inst, d_var = dst.split(".")
+        out.append(Connection((s_inst, s_var), (d_inst, d_var)))
+    return tuple(out)
+
+
+#: The connections of the towing pair.
+PAIR_CONNECTIONS = _connect([
+    ("leading.y", "towline.y1"), ("leading.psi", "towline.psi1"),
+    ("trailing.y", "towline.y2"), ("trailing.psi", "towline.psi2"),
+    ("leading.psi", "controller.psi1"), ("leading.v", "controller.v1"),
+    ("leading.r", "controller.r1"), ("leading.y", "controller.y1"),
+    ("towline.gamma", "leading.gamma"), ("towline.tension", "leading.tension"),
+    ("towline.gamma", "trailing.gamma"), ("towline.tension", "trailing.tension"),
+    ("controller.delta", "leading.delta"),
+])
+
+
+def _hull_parameters(ship, attachment: float, initial: Mapping[str, float], index: str) -> Dict[str, float]:
+    params = {name: float(getattr(ship, name)) for name in HULL_COEFFICIENTS}
+    if index == "1":
+        params["Ydelta"], params["Ndelta"] = float(ship.Ydelta), float(ship.Ndelta)
+    params["attachment"] = float(attachment)
+    for state in ("v", "r", "psi", "y"):
+        params[f"{state}_start"] = float(initial.get(f"{state}{index}", 0.0))
+    return params
+
+
+def towing_pair(scenario: "Scenario", gains: Optional[Sequence[float]] = None) -> SystemDescription:
+    """The four-FMU system of a scenario; gains (k_psi, k_v, k_r, k_y) default to the scenario's."""
+    tow = scenario.towline
+    k = tuple(gains) if gains is not None else tuple(scenario.controller.resolved_gains(scenario.leading))
+    comps = {
+        "leading": Component("LeadingHull", _hull_parameters(
+            scenario.leading, tow.attachment_leading, scenario.initial, "1")),
+        "trailing": Component("TrailingHull", _hull_parameters(
+            scenario.trailing, tow.attachment_trailing, scenario.initial, "2")),
+        "towline": Component("Towline", {
+            "length": tow.length, "xp1": tow.attachment_leading, "xp2": tow.attachment_trailing,
+            "tension_parameter": tow.tension,
+        }),
+        "controller": Component("Controller", {
+            "k_psi": k[0], "k_v": k[1], "k_r": k[2], "k_y": k[3],
+            "rudder_limit": scenario.controller.rudder_limit,
+        }),
+    }
+    guard = Guard("towline", "sin_gamma", 1.0, "towline angle past 90 degrees (|sin gamma| >= 1)")
+    return SystemDescription(comps, PAIR_CONNECTIONS, dict(PAIR_SIGNALS), (guard,), name=scenario.name)
