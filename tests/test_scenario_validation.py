@@ -296,7 +296,12 @@ BAD = [
     ("towline.attachment_leading", -0.1, "towline.attachment_leading", "must be in [0, 1] ship lengths"),
     ("towline.attachment_trailing", 1.5, "towline.attachment_trailing", "must be in [0, 1]"),
     # ships
-    ("ships.leading", "Slice", "ships.leading", "unknown ship 'Slice' (did you mean 'SLICE'?); known ships: SLICE, Kaimalino"),
+    (
+        "ships.leading",
+        "Slice",
+        "ships.leading",
+        "unknown ship 'Slice' (did you mean 'SLICE'?); known ships: SLICE, Kaimalino",
+    ),
     ("ships.trailing", "Titanic", "ships.trailing", "unknown ship 'Titanic'; known ships: SLICE, Kaimalino"),
     ("ships.leading", {"base": "kaimalino"}, "ships.leading.base", "unknown ship 'kaimalino'"),
     ("ships.leading", "Kaimalino", "ships.leading", "Kaimalino has no rudder coefficients"),
@@ -310,11 +315,20 @@ BAD = [
     # singular added-mass matrix: (m - Yvdot) = 0 and Nvdot = 0
     ("ships.leading", {"base": "SLICE", "Yvdot": 0.018078, "Nvdot": 0.0}, "ships.leading", "singular"),
     # controller
-    ("controller", {"time_constant": 1.0, "gains": {"k_psi": 1, "k_v": 1, "k_r": 1, "k_y": 1}}, "controller",
-     "give either time_constant or gains, not both"),  # fmt: skip
+    (
+        "controller",
+        {"time_constant": 1.0, "gains": {"k_psi": 1, "k_v": 1, "k_r": 1, "k_y": 1}},
+        "controller",
+        "give either time_constant or gains, not both",
+    ),  # fmt: skip
     ("controller", {"gains": {"k_psi": 1, "k_v": True, "k_r": 1, "k_y": 1}}, "controller.gains.k_v", "boolean"),
     # master
-    ("simulation.master", "gauss_seidel", "simulation.master", "unknown master 'gauss_seidel'; did you mean 'gauss-seidel'?"),
+    (
+        "simulation.master",
+        "gauss_seidel",
+        "simulation.master",
+        "unknown master 'gauss_seidel'; did you mean 'gauss-seidel'?",
+    ),
     ("simulation.master", "rk4", "simulation.master", "known: second-order, gauss-seidel, jacobi"),
     # initial towline past 90 degrees
     ("initial", {"y2": 1.3}, "initial", "the towline starts at or past 90 degrees: sin(gamma) = 1.08333"),

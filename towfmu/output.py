@@ -205,9 +205,7 @@ def _final(x: np.ndarray) -> float:
     return float(abs(x[-1])) if x.size else math.nan
 
 
-def summarize(
-    result: Any, scenario: Scenario, gains: tuple[float, float, float, float] | None = None
-) -> Summary:
+def summarize(result: Any, scenario: Scenario, gains: tuple[float, float, float, float] | None = None) -> Summary:
     """The key numbers of ``result``, a run of ``scenario`` (``gains``: the resolved gains, if known)."""
     time, s = _signals(result)
     limit_deg = math.degrees(scenario.controller.rudder_limit)
@@ -254,7 +252,7 @@ def format_summary(summary: Summary) -> str:
     if s.gains is not None:
         lines.append(
             "gains        "
-            + ", ".join(f"{n} = {k:.6g}" for n, k in zip(("k_psi", "k_v", "k_r", "k_y"), s.gains))
+            + ", ".join(f"{n} = {k:.6g}" for n, k in zip(("k_psi", "k_v", "k_r", "k_y"), s.gains, strict=True))
         )
     if s.completed:
         lines.append(f"run          completed to t = {s.t_end:g}")

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 from types import TracebackType
-from typing import Self, TextIO
+from typing import TextIO
 
 __all__ = ["ProgressBar"]
 
@@ -30,7 +30,7 @@ class ProgressBar:
         self._bar = None
         self._desc = desc
 
-    def __enter__(self) -> Self:
+    def __enter__(self) -> ProgressBar:
         if self.enabled:
             from tqdm import tqdm
 

@@ -107,11 +107,7 @@ def load_with_overrides(path: str | Path, args: argparse.Namespace) -> Scenario:
     try:
         return parse_scenario(scenario, origin=str(path))
     except ScenarioError as exc:
-        flags = [
-            flag
-            for dest, (sec, key, flag) in OVERRIDES.items()
-            if dest in given and exc.field == f"{sec}.{key}"
-        ]
+        flags = [flag for dest, (sec, key, flag) in OVERRIDES.items() if dest in given and exc.field == f"{sec}.{key}"]
         if flags:
             raise ScenarioError(f"{exc.field} ({flags[0]})", exc.reason) from None
         raise

@@ -53,7 +53,7 @@ import json
 import math
 import re
 from collections.abc import Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -180,9 +180,9 @@ class Scenario:
     trailing: ShipData
     towline: Towline
     controller: Controller
-    initial: dict[str, float]
+    initial: dict[str, float] = field(hash=False)
     simulation: Simulation
-    source: dict
+    source: dict = field(hash=False, repr=False)
 
     def with_changes(self, **changes: Any) -> Scenario:
         """A re-validated copy with some fields replaced (``source`` is rebuilt).
@@ -255,9 +255,7 @@ def loads_scenario_json(text: str, where: str = "<string>") -> Any:
     try:
         return json.loads(text, object_pairs_hook=_object_pairs)
     except json.JSONDecodeError as exc:
-        raise ScenarioError(
-            where, f"not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}"
-        ) from None
+        raise ScenarioError(where, f"not valid JSON: {exc.msg} at line {exc.lineno}, column {exc.colno}") from None
     except RecursionError:
         raise ScenarioError(where, "not valid JSON: nested too deeply") from None
 
@@ -380,9 +378,7 @@ def _parse_ship(value: Any, path: str, role: str) -> ShipData:
             missing = "Ndelta" if ship.Ndelta is None else "Ydelta"
             raise ScenarioError(_join(path, missing), "missing (Ydelta and Ndelta go together)")
     else:
-        raise ScenarioError(
-            path, f"expected a ship name or an object of coefficients, got {_type_name(value)}"
-        )
+        raise ScenarioError(path, f"expected a ship name or an object of coefficients, got {_type_name(value)}")
     try:
         hull_coefficients(
             ship.m, ship.Iz, ship.Yv, ship.Yr, ship.Nv, ship.Nr,
@@ -455,9 +451,7 @@ def _parse_simulation(value: Any) -> Simulation:
     if stop < 0.0:
         raise ScenarioError("simulation.stop_time", f"must be >= 0, got {stop:g}")
     step = _positive(_get_number(obj, "step_size", path), "simulation.step_size")
-    interval = _positive(
-        _get_number(obj, "output_interval", path, default=step), "simulation.output_interval"
-    )
+    interval = _positive(_get_number(obj, "output_interval", path, default=step), "simulation.output_interval")
     if not _whole_multiple(interval, step):
         raise ScenarioError(
             "simulation.output_interval",
@@ -484,9 +478,7 @@ def _parse_simulation(value: Any) -> Simulation:
     if master not in MASTERS:
         close = _suggest(master.replace("_", "-").replace(" ", "-"), MASTERS, cutoff=0.5)
         hint = f"did you mean {close!r}? " if close else ""
-        raise ScenarioError(
-            "simulation.master", f"unknown master {master!r}; {hint}known: {', '.join(MASTERS)}"
-        )
+        raise ScenarioError("simulation.master", f"unknown master {master!r}; {hint}known: {', '.join(MASTERS)}")
     return Simulation(stop_time=stop, step_size=step, output_interval=interval, master=master)
 
 
@@ -566,7 +558,9 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     """The normalised JSON-able form of a scenario (every default written out)."""
     c = scenario.controller
     controller: dict[str, Any] = (
-        {"time_constant": c.time_constant} if c.gains is None else {"gains": dict(zip(GAIN_NAMES, c.gains))}
+        {"time_constant": c.time_constant}
+        if c.gains is None
+        else {"gains": dict(zip(GAIN_NAMES, c.gains, strict=True))}
     )
     controller["rudder_limit"] = c.rudder_limit
     return {
@@ -589,7 +583,7 @@ def check_gains(scenario: Scenario) -> tuple[float, float, float, float]:
     Pole placement fails, e.g., for a leading ship whose rudder cannot steer it
     (Ydelta = Ndelta = 0). Raises ImportError if :mod:`towfmu.linear.gains` is absent.
     """
-    field = "controller.gains" if scenario.controller.gains is not None else "controller.time_constant"
+    where = "controller.gains" if scenario.controller.gains is not None else "controller.time_constant"
     try:
         gains = scenario.controller.resolved_gains(scenario.leading)
     except ImportError:
@@ -600,7 +594,7 @@ def check_gains(scenario: Scenario) -> tuple[float, float, float, float]:
         reason = getattr(exc, "reason", None) if getattr(exc, "field", None) == "ship" else None
         if reason:  # e.g. a rudder that cannot steer the ship
             raise ScenarioError("ships.leading", f"pole placement failed: {reason}") from None
-        raise ScenarioError(field, f"pole placement failed: {exc}") from None
+        raise ScenarioError(where, f"pole placement failed: {exc}") from None
     if not all(math.isfinite(k) for k in gains):
-        raise ScenarioError(field, f"pole placement gave non-finite gains {gains}")
+        raise ScenarioError(where, f"pole placement gave non-finite gains {gains}")
     return gains

@@ -30,6 +30,8 @@ from towfmu.linear.closed_form import ShipLike, uncontrolled_matrix
 __all__ = [
     "zero_eigenvalue_numeric",
     "relative_determinant",
+    "generic_matrix",
+    "appendix_e_substitutions",
     "symbolic_uncontrolled_matrix",
     "characteristic_constant_term_symbolic",
 ]
@@ -72,51 +74,86 @@ def _hull_symbols(i: int) -> dict[str, sp.Symbol]:
     return {n: sp.Symbol(f"{n}{i}") for n in names}
 
 
-def symbolic_uncontrolled_matrix(equal_speeds: bool = True) -> tuple[sp.Matrix, sp.Expr]:
-    """Appendix D's 7x7 matrix with symbols, scaled to polynomial entries.
+def _speeds(equal_speeds: bool) -> tuple[sp.Symbol, sp.Symbol]:
+    if equal_speeds:
+        u = sp.Symbol("u")
+        return u, u
+    u1, u2 = sp.symbols("u1 u2")
+    return u1, u2
 
-    Returns (P, scale) with A = diag(1/den2, 1/den2, 1/den1, 1/den1, 1, 1, 1) P, i.e.
-    det(A) = det(P) / scale, scale = den1**2 den2**2 (den = (m - Yvdot)(Iz - Nrdot) - Nvdot Yrdot,
-    nonzero for a physical hull). Entries transcribe Appendix D (with the product Nvdot1*Yrdot1 in
-    A1vv's denominator). equal_speeds: one symbol u for u1 = u2, else separate u1, u2.
+
+def generic_matrix(equal_speeds: bool = True) -> sp.Matrix:
+    """Appendix E's matrix: the 7x7 structure with a generic symbol for every coupling entry.
+
+    Rows v2', r2' = [a1 b1 0 0 e1 f1 g1], [a2 b2 0 0 e2 f2 g2]; v1', r1' = [0 0 c3 d3 e3 f3 g3],
+    [0 0 c4 d4 e4 f4 g4]; y' = [1 0 -1 0 0 u2 -u1] (Appendix E has u1 = u2 = 1); psi2' = r2;
+    psi1' = r1. Its determinant is *not* zero in general: the zero comes from the towline columns.
+    """
+    u1, u2 = _speeds(equal_speeds)
+    a1, b1, e1, f1, g1, a2, b2, e2, f2, g2 = sp.symbols("a1 b1 e1 f1 g1 a2 b2 e2 f2 g2")
+    c3, d3, e3, f3, g3, c4, d4, e4, f4, g4 = sp.symbols("c3 d3 e3 f3 g3 c4 d4 e4 f4 g4")
+    return sp.Matrix(
+        [
+            [a1, b1, 0, 0, e1, f1, g1],
+            [a2, b2, 0, 0, e2, f2, g2],
+            [0, 0, c3, d3, e3, f3, g3],
+            [0, 0, c4, d4, e4, f4, g4],
+            [1, 0, -1, 0, 0, u2, -u1],
+            [0, 1, 0, 0, 0, 0, 0],
+            [0, 0, 0, 1, 0, 0, 0],
+        ]
+    )
+
+
+def appendix_e_substitutions(equal_speeds: bool = True) -> dict[sp.Symbol, sp.Expr]:
+    """Appendix E's substitutions, with every coefficient a symbol (T, L, xp1, xp2, u, both ships).
+
+    a.., b.., c.., d.. are the hull coefficients A2vv .. A1rr and e.., f.., g.. the towline columns
+    B/L, B(1 + xp_own/L) or B xp_other/L, B = B2v, B2r, B1v, B1r (Appendix D). A1vv uses the
+    product Nvdot1*Yrdot1 in its denominator, not the listing's (Nvdot1-Yrdot1).
     """
     T, L, xp1, xp2 = sp.symbols("T L xp1 xp2")
-    if equal_speeds:
-        u1 = u2 = sp.Symbol("u")
-    else:
-        u1, u2 = sp.symbols("u1 u2")
-    rows: list[list[sp.Expr]] = []
-    dens = {}
+    u1, u2 = _speeds(equal_speeds)
+    coef: dict[int, dict[str, sp.Expr]] = {}
     for i, u, xp, sign in ((2, u2, xp2, -1), (1, u1, xp1, 1)):
         c = _hull_symbols(i)
         m, Iz, Yv, Yr, Nv, Nr = (c[k] for k in ("m", "Iz", "Yv", "Yr", "Nv", "Nr"))
         Yvd, Yrd, Nvd, Nrd = (c[k] for k in ("Yvdot", "Yrdot", "Nvdot", "Nrdot"))
-        dens[i] = (m - Yvd) * (Iz - Nrd) - Nvd * Yrd
-        # numerators (times den) of Avv, Avr, Bv and Arv, Arr, Br
-        Avv = (Iz - Nrd) * Yv + Nv * Yrd
-        Avr = (Yr - m * u) * (Iz - Nrd) + Nr * Yrd
-        Arv = Yv * Nvd + Nv * (m - Yvd)
-        Arr = (Yr - m * u) * Nvd + Nr * (m - Yvd)
-        Bv = sign * (Iz - Nrd) * T - Yrd * T * xp
-        Br = sign * T * Nvd - T * xp * (m - Yvd)
-        for a, b, B in ((Avv, Avr, Bv), (Arv, Arr, Br)):
-            if i == 2:  # trailing: columns v2, r2 | y, psi2, psi1
-                rows.append([a, b, 0, 0, B / L, B + B * xp2 / L, B * xp1 / L])
-            else:
-                rows.append([0, 0, a, b, B / L, B * xp2 / L, B + B * xp1 / L])
-    rows.append([1, 0, -1, 0, 0, u2, -u1])  # y' = v2 - v1 + u2 psi2 - u1 psi1
-    rows.append([0, 1, 0, 0, 0, 0, 0])  # psi2' = r2
-    rows.append([0, 0, 0, 1, 0, 0, 0])  # psi1' = r1
-    return sp.Matrix(rows), dens[1] ** 2 * dens[2] ** 2
+        den = (m - Yvd) * (Iz - Nrd) - Nvd * Yrd
+        coef[i] = {
+            "Avv": ((Iz - Nrd) * Yv + Nv * Yrd) / den,
+            "Avr": ((Yr - m * u) * (Iz - Nrd) + Nr * Yrd) / den,
+            "Arv": (Yv * Nvd + Nv * (m - Yvd)) / den,
+            "Arr": ((Yr - m * u) * Nvd + Nr * (m - Yvd)) / den,
+            "Bv": (sign * (Iz - Nrd) * T - Yrd * T * xp) / den,
+            "Br": (sign * T * Nvd - T * xp * (m - Yvd)) / den,
+        }
+    c2, c1 = coef[2], coef[1]
+    s = sp.symbols
+    return {
+        s("a1"): c2["Avv"], s("b1"): c2["Avr"], s("a2"): c2["Arv"], s("b2"): c2["Arr"],
+        s("c3"): c1["Avv"], s("d3"): c1["Avr"], s("c4"): c1["Arv"], s("d4"): c1["Arr"],
+        s("e1"): c2["Bv"] / L, s("f1"): c2["Bv"] * (1 + xp2 / L), s("g1"): c2["Bv"] * xp1 / L,
+        s("e2"): c2["Br"] / L, s("f2"): c2["Br"] * (1 + xp2 / L), s("g2"): c2["Br"] * xp1 / L,
+        s("e3"): c1["Bv"] / L, s("f3"): c1["Bv"] * xp2 / L, s("g3"): c1["Bv"] * (1 + xp1 / L),
+        s("e4"): c1["Br"] / L, s("f4"): c1["Br"] * xp2 / L, s("g4"): c1["Br"] * (1 + xp1 / L),
+    }  # fmt: skip
+
+
+def symbolic_uncontrolled_matrix(equal_speeds: bool = True) -> sp.Matrix:
+    """Appendix D's 7x7 matrix with a sympy symbol for every coefficient (rational entries)."""
+    return generic_matrix(equal_speeds).subs(appendix_e_substitutions(equal_speeds))
 
 
 def characteristic_constant_term_symbolic(equal_speeds: bool = True) -> sp.Expr:
     """The constant term of det(lambda I - A) for Appendix D's symbolic 7x7 matrix, simplified.
 
-    It is -det(A); with equal_speeds (u1 = u2) it simplifies to 0 identically, whatever the ship
-    coefficients, tension, towline length and attachment points, as Appendix E proves.
+    Done as Appendix E does: the determinant of :func:`generic_matrix` first (cheap), then the
+    substitutions of :func:`appendix_e_substitutions`, then simplification. The constant term is
+    det(-A) = -det(A). With equal_speeds (u1 = u2) it is 0 identically, whatever the ship
+    coefficients, tension, towline length and attachment points; with u1 != u2 it is a multiple of
+    (u1 - u2).
     """
-    P, scale = symbolic_uncontrolled_matrix(equal_speeds)
-    L = sp.Symbol("L")
-    det_p = sp.factor(sp.together(P.det(method="berkowitz") * L**2))  # clear the 1/L's
-    return sp.factor(-det_p / (scale * L**2))
+    generic = generic_matrix(equal_speeds)
+    constant = -sp.expand(generic.det(method="berkowitz"))
+    return sp.factor(sp.together(constant.subs(appendix_e_substitutions(equal_speeds))))

@@ -111,6 +111,22 @@ class Hull:
         rY, rN = self._rudder_load()
         return hull_rates(c, self.role, self.attachment, self.tension, self.gamma, rY, rN, self.v, self.r, self.psi)
 
+    @property
+    def v_dot(self) -> float:
+        return self.rates()[0]
+
+    @property
+    def r_dot(self) -> float:
+        return self.rates()[1]
+
+    @property
+    def psi_dot(self) -> float:
+        return self.rates()[2]
+
+    @property
+    def y_dot(self) -> float:
+        return self.rates()[3]
+
     def step(self, step_size: float) -> Optional[str]:
         """Advance one communication step; returns an error message or None."""
         rY, rN = self._rudder_load()

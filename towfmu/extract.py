@@ -1,0 +1,306 @@
+"""The linearised model, extracted from the coupled co-simulation itself.
+
+FMI 2 does not let a master write an FMU's states, so every perturbed state
+is set the way the FMUs allow: fmi2Reset, the hulls' initial-state
+parameters (v_start, r_start, psi_start, y_start), re-initialisation.
+
+Two constructions, both through the master and the four FMUs:
+
+``step-map`` (default): the step map Phi(h) = dx(h)/dx(0) of ONE macro step
+  of the master (second-order coupling by default), by central differences
+  over the eight hull states, at two step sizes h and h/2. A_h = logm(Phi(h))/h
+  differs from the Jacobian J by the coupling error, O(h^2) for the
+  second-order coupling; Richardson extrapolation (4 A_{h/2} - A_h)/3 removes
+  that term. With h = 1e-3 the remaining error is O(h^3) ~ 1e-9 relative, and
+  ||A_{h/2} - A_h||/3 is reported as the error estimate.
+``derivatives``: no time passes; at each perturbed state the master runs the
+  Gauss-Seidel exchange (hulls -> towline -> controller -> hulls) and reads
+  the hulls' derivative outputs v_dot, r_dot, psi_dot, y_dot. Central
+  differences of those give J with no coupling error at all.
+
+Each construction is repeated with a second perturbation size (4x larger); a
+relative disagreement above ``check_tolerance`` is reported in ``warnings``
+(e.g. a rudder at its saturation limit, where the model is not smooth).
+
+State order: the thesis' [v2, r2, v1, r1, y2, y1, psi2, psi1].
+"""
+
+from __future__ import annotations
+
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Mapping, Optional
+
+import numpy as np
+from scipy.linalg import logm
+
+from .linear.eigen import EigenAnalysis, eigen_analysis
+from .master import Execution
+from .master.algorithms import make_algorithm
+from .system import SystemDescription, towing_pair
+
+STATE_ORDER = ("v2", "r2", "v1", "r1", "y2", "y1", "psi2", "psi1")
+#: state name -> (instance, output variable, start parameter)
+_STATE_VARS = {
+    name: ("leading" if name.endswith("1") else "trailing", name[:-1], f"{name[:-1]}_start") for name in STATE_ORDER
+}
+METHODS = ("step-map", "derivatives")
+
+
+@dataclass
+class StepMap:
+    """The discrete step map of one macro step: x(t+h) = matrix @ x(t) (linearised).
+    eigenvalues: its eigenvalues mu; continuous_eigenvalues: log(mu)/h."""
+
+    matrix: np.ndarray
+    step_size: float
+    algorithm: str
+    eigenvalues: np.ndarray
+    continuous_eigenvalues: np.ndarray
+
+
+@dataclass
+class LinearModel:
+    """jacobian: (8, 8) continuous-time Jacobian in state_order [per nondimensional time];
+    analysis: its eigen-analysis; error_estimate: estimated absolute error of the
+    entries (Frobenius); perturbation_disagreement: relative Frobenius difference of
+    the Jacobians from two perturbation sizes; warnings: failed accuracy checks."""
+
+    jacobian: np.ndarray
+    analysis: EigenAnalysis
+    method: str
+    operating_point: Dict[str, float]
+    perturbation: float
+    error_estimate: float
+    perturbation_disagreement: float
+    warnings: List[str] = field(default_factory=list)
+    step_map: Optional[StepMap] = None
+    wall_time: float = 0.0
+    state_order: tuple = STATE_ORDER
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        return self.analysis.eigenvalues
+
+    @property
+    def degree_of_stability(self) -> float:
+        return self.analysis.degree_of_stability
+
+    @property
+    def stable(self) -> bool:
+        return self.analysis.stable
+
+
+class Linearizer:
+    """Owns one Execution of a system and linearises it about operating points.
+
+    Loading the FMUs costs far more than a linearisation; keep one Linearizer
+    per process for many points and pass parameter changes as ``overrides``
+    ({instance: {parameter: value}})."""
+
+    def __init__(self, system: SystemDescription, fmu_dir: Optional[Path] = None) -> None:
+        self.system = system
+        self.execution = Execution(system, fmu_dir)
+        missing = [f"{i}.{v}" for i, v, _ in _STATE_VARS.values() if v not in self.execution.instances[i].variables]
+        if missing:
+            self.execution.close()
+            raise ValueError(f"the system has no hull states {missing}: it is not the towing pair")
+        self._owned: List[object] = []
+        self._ports: Dict[tuple, Dict[str, float]] = {}
+        self._port_objs = {}
+        for inst_name in ("leading", "trailing"):
+            for suffix in ("", "_dot"):
+                names = [f"{v}{suffix}" for v in ("v", "r", "psi", "y")]
+                port = self.execution.instances[inst_name].port(names)
+                self._port_objs[(inst_name, suffix)] = (port, ("v", "r", "psi", "y"))
+
+    def __enter__(self) -> "Linearizer":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        self._free_prepared()
+        self.execution.close()
+
+    # -- perturbed states ------------------------------------------------------------
+    def _prepare(self, x0: np.ndarray, eps_list, overrides) -> Dict[tuple, Dict[str, object]]:
+        """FMU states for x0 and every x0 +- eps e_j: {key: {instance: FMU state}}.
+
+        A perturbation changes one hull's state only, so each perturbed hull is
+        reset and initialised once (the FMI way of setting a state) and saved;
+        every other instance reuses its saved state at x0. Rolling back with
+        fmi2SetFMUstate is then all a run costs."""
+        ex = self.execution
+        self._free_prepared()
+        self._initialize_at(x0, overrides)
+        base = {name: inst.get_state() for name, inst in ex.instances.items()}
+        self._owned = list(base.values())
+        prepared: Dict[tuple, Dict[str, object]] = {("base",): base}
+        for eps in eps_list:
+            for j, name in enumerate(STATE_ORDER):
+                inst_name, _var, _start = _STATE_VARS[name]
+                inst = ex.instances[inst_name]
+                for sign in (1.0, -1.0):
+                    x = x0.copy()
+                    x[j] += sign * eps
+                    params = {**self.system.components[inst_name].parameters, **overrides.get(inst_name, {})}
+                    params.update(self._starts(x, inst_name))
+                    inst.reset()
+                    inst.setup(0.0, params)
+                    inst.exit_initialization()
+                    state = inst.get_state()
+                    self._owned.append(state)
+                    prepared[(eps, j, sign)] = {**base, inst_name: state}
+        return prepared
+
+    @staticmethod
+    def _starts(x: np.ndarray, instance: str) -> Dict[str, float]:
+        return {
+            _STATE_VARS[n][2]: float(v) for v, n in zip(x, STATE_ORDER) if _STATE_VARS[n][0] == instance
+        }
+
+    def _initialize_at(self, x: np.ndarray, overrides: Mapping[str, Mapping[str, float]]) -> None:
+        changes: Dict[str, Dict[str, float]] = {k: dict(v) for k, v in overrides.items()}
+        for inst in ("leading", "trailing"):
+            changes.setdefault(inst, {}).update(self._starts(x, inst))
+        self.execution.initialize(0.0, changes)
+
+    def _free_prepared(self) -> None:
+        for state in getattr(self, "_owned", ()):
+            # Each state belongs to the instance that made it; free it there.
+            for inst in self.execution.instances.values():
+                try:
+                    inst.free_state(state)
+                    break
+                except Exception:
+                    continue
+        self._owned = []
+
+    def _restore(self, states: Mapping[str, object]) -> None:
+        for name, inst in self.execution.instances.items():
+            inst.set_state(states[name])
+
+    def _state_vector(self, suffix: str = "") -> np.ndarray:
+        out = []
+        for name in STATE_ORDER:
+            inst_name, var, _ = _STATE_VARS[name]
+            out.append(self._ports[(inst_name, suffix)][var])
+        return np.array(out)
+
+    def _read(self, suffix: str) -> None:
+        for inst_name in ("leading", "trailing"):
+            port, names = self._port_objs[(inst_name, suffix)]
+            self.execution.instances[inst_name].read(port)
+            self._ports[(inst_name, suffix)] = dict(zip(names, port.values))
+
+    def _flow(self, states, h: float, algorithm) -> np.ndarray:
+        """The hull states after one macro step of size h from the given FMU states."""
+        self._restore(states)
+        c = self.execution.coupling
+        algorithm.start(c)
+        algorithm.step(c, 0.0, h)
+        self._read("")
+        return self._state_vector("")
+
+    def _rates(self, states) -> np.ndarray:
+        """dx/dt from the hulls' derivative outputs after a Gauss-Seidel exchange."""
+        self._restore(states)
+        self.execution.coupling.exchange()
+        self._read("_dot")
+        return self._state_vector("_dot")
+
+    def _central(self, fn, prepared, eps: float) -> np.ndarray:
+        return np.column_stack([
+            (fn(prepared[(eps, j, 1.0)]) - fn(prepared[(eps, j, -1.0)])) / (2 * eps) for j in range(len(STATE_ORDER))
+        ])
+
+    # -- public ----------------------------------------------------------------------
+    def step_map(
+        self, operating_point=None, step_size: float = 0.01, algorithm: str = "second-order",
+        eps: float = 1e-6, overrides=None,
+    ) -> StepMap:
+        """The linearised discrete map of one macro step of `algorithm` at `step_size`."""
+        x0 = _operating_vector(operating_point)
+        try:
+            prepared = self._prepare(x0, [eps], overrides or {})
+            algo = make_algorithm(algorithm)
+            phi = self._central(lambda st: self._flow(st, step_size, algo), prepared, eps)
+        finally:
+            self._free_prepared()
+        mu = np.linalg.eigvals(phi)
+        return StepMap(phi, step_size, algorithm, mu, np.log(mu.astype(complex)) / step_size)
+
+    def linearize(
+        self,
+        operating_point: Optional[Mapping[str, float]] = None,
+        method: str = "step-map",
+        eps: float = 1e-6,
+        step_size: float = 1e-3,
+        algorithm: str = "second-order",
+        overrides: Optional[Mapping[str, Mapping[str, float]]] = None,
+        check_tolerance: float = 1e-7,
+        with_step_map: Optional[float] = None,
+        tol: float = 1e-9,
+    ) -> LinearModel:
+        """The 8x8 Jacobian at `operating_point` ({state: value}, default straight-line
+        towing: all zero). with_step_map: also return the step map at that step size."""
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, not {method!r}")
+        wall0 = _time.perf_counter()
+        x0 = _operating_vector(operating_point)
+        overrides = overrides or {}
+        algo = make_algorithm(algorithm)
+        big = 4 * eps
+        try:
+            prepared = self._prepare(x0, [eps, big], overrides)
+            if method == "derivatives":
+                J = self._central(self._rates, prepared, eps)
+                J_check = self._central(self._rates, prepared, big)
+                err = 0.0
+            else:
+                def flow_log(e: float, h: float) -> np.ndarray:
+                    return logm(self._central(lambda st: self._flow(st, h, algo), prepared, e)).real / h
+
+                a_h, a_h2 = flow_log(eps, step_size), flow_log(eps, step_size / 2)
+                J = (4 * a_h2 - a_h) / 3
+                err = float(np.linalg.norm(a_h2 - a_h) / 3)
+                J_check = flow_log(big, step_size)
+                # Compare like with like: the check has no extrapolation, so compare with a_h.
+                J_check = J + (J_check - a_h)
+        finally:
+            self._free_prepared()
+        scale = max(float(np.linalg.norm(J)), 1e-300)
+        disagreement = float(np.linalg.norm(J - J_check) / scale)
+        warnings = []
+        if disagreement > check_tolerance:
+            warnings.append(
+                f"perturbations {eps:g} and {big:g} disagree by {disagreement:.2e} (relative) > "
+                f"{check_tolerance:g}: the model is not smooth here (rudder saturated?) or eps is too large"
+            )
+        if err / scale > 1e-6:
+            warnings.append(f"step-size extrapolation error estimate {err / scale:.2e} (relative) exceeds 1e-6")
+        sm = self.step_map(operating_point, with_step_map, algorithm, eps, overrides) if with_step_map else None
+        return LinearModel(
+            jacobian=J, analysis=eigen_analysis(J, STATE_ORDER, tol), method=method,
+            operating_point=dict(zip(STATE_ORDER, map(float, x0))), perturbation=eps, error_estimate=err,
+            perturbation_disagreement=disagreement, warnings=warnings, step_map=sm,
+            wall_time=_time.perf_counter() - wall0,
+        )
+
+
+def _operating_vector(point: Optional[Mapping[str, float]]) -> np.ndarray:
+    point = dict(point or {})
+    unknown = set(point) - set(STATE_ORDER)
+    if unknown:
+        raise ValueError(f"operating point: unknown states {sorted(unknown)}; states are {', '.join(STATE_ORDER)}")
+    return np.array([float(point.get(n, 0.0)) for n in STATE_ORDER])
+
+
+def linearize_scenario(scenario, fmu_dir: Optional[Path] = None, **kwargs) -> LinearModel:
+    """Linearise a scenario's coupled FMUs (loads and frees the FMUs; for many points
+    use a Linearizer)."""
+    with Linearizer(towing_pair(scenario), fmu_dir) as lin:
+        return lin.linearize(**kwargs)
