@@ -37,8 +37,10 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     for o in outcomes:
         print(f"{'built  ' if o.built else 'skipped'} {o.identifier:<13} {o.path}{'' if o.built else '  (up to date)'}")
-    print(f"{sum(o.built for o in outcomes)} built, {sum(not o.built for o in outcomes)} up to date, "
-          f"in {time.perf_counter() - t0:.1f} s")
+    print(
+        f"{sum(o.built for o in outcomes)} built, {sum(not o.built for o in outcomes)} up to date, "
+        f"in {time.perf_counter() - t0:.1f} s"
+    )
     return 0
 
 

@@ -39,9 +39,7 @@ def nonlinear_rhs(x, lead: ShipData, trail: ShipData, T, L, xp1, xp2, gains):
     gamma = np.arcsin((y2 + xp2 * np.sin(psi2) - y1 + xp1 * np.sin(psi1)) / L)
     s1, s2 = np.sin(psi1 + gamma), np.sin(psi2 + gamma)
     dv2, dr2 = _hull_rates(trail, v2, r2, -T * s2, -T * xp2 * s2)
-    dv1, dr1 = _hull_rates(
-        lead, v1, r1, T * s1 + lead.Ydelta * delta, -T * xp1 * s1 + lead.Ndelta * delta
-    )
+    dv1, dr1 = _hull_rates(lead, v1, r1, T * s1 + lead.Ydelta * delta, -T * xp1 * s1 + lead.Ndelta * delta)
     dy2 = trail.u * np.sin(psi2) + v2 * np.cos(psi2)
     dy1 = lead.u * np.sin(psi1) + v1 * np.cos(psi1)
     return np.array([dv2, dr2, dv1, dr1, dy2, dy1, r2, r1])
@@ -79,10 +77,20 @@ def test_coupled_matrix_equals_jacobian_of_nonlinear_equations(seed):
     # random ships, attachment points and unequal speeds (the u generalisation)
     lead = perturbed(SLICE, rng, u=1.0 + rng.uniform(-0.2, 0.2))
     trail = perturbed(KAIMALINO, rng, u=1.0 + rng.uniform(-0.2, 0.2))
-    cases.append((lead, trail, rng.uniform(0.001, 0.02), rng.uniform(0.1, 3), rng.uniform(0.1, 1),
-                  rng.uniform(0.1, 1), tuple(rng.normal(size=4))))  # fmt: skip
+    cases.append(
+        (
+            lead,
+            trail,
+            rng.uniform(0.001, 0.02),
+            rng.uniform(0.1, 3),
+            rng.uniform(0.1, 1),
+            rng.uniform(0.1, 1),
+            tuple(rng.normal(size=4)),
+        )
+    )
     for lead, trail, T, L, xp1, xp2, gains in cases:
-        J = fd_jacobian(lambda x: nonlinear_rhs(x, lead, trail, T, L, xp1, xp2, gains), 8)
+        args = (lead, trail, T, L, xp1, xp2, gains)
+        J = fd_jacobian(lambda x, args=args: nonlinear_rhs(x, *args), 8)
         A = coupled_matrix(lead, trail, T, L, xp1, xp2, np.array(gains))
         assert A.shape == (8, 8)
         np.testing.assert_allclose(A, J, rtol=1e-6, atol=1e-8 * np.abs(J).max())
@@ -90,10 +98,10 @@ def test_coupled_matrix_equals_jacobian_of_nonlinear_equations(seed):
 
 def test_uncontrolled_matrix_equals_jacobian_in_relative_offset():
     rng = np.random.default_rng(7)
+    T, L, xp1, xp2 = 0.008, 0.9, 0.4, 0.3
     for lead, trail in [(SLICE, KAIMALINO), (perturbed(SLICE, rng), perturbed(KAIMALINO, rng))]:
-        T, L, xp1, xp2 = 0.008, 0.9, 0.4, 0.3
 
-        def f7(z):  # z = (v2, r2, v1, r1, y, psi2, psi1), y = y2 - y1, realised with y1 = 0
+        def f7(z, lead=lead, trail=trail):  # z = (v2, r2, v1, r1, y, psi2, psi1), y = y2 - y1 (y1 = 0)
             v2, r2, v1, r1, y, psi2, psi1 = z
             x = np.array([v2, r2, v1, r1, y, 0.0, psi2, psi1])
             d = nonlinear_rhs(x, lead, trail, T, L, xp1, xp2, (0.0, 0.0, 0.0, 0.0))

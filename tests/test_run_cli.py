@@ -110,11 +110,16 @@ def test_module_entry_point_bad_input_exit_2(tmp_path: Path) -> None:
 
 def test_stop_time_zero_only_validates(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out_dir = tmp_path / "out"
-    code, out, _ = run_cli(capsys, str(SCENARIOS / "stable.json"), "--stop-time", "0", "--out", str(out_dir))
+    code, out, _ = run_cli(
+        capsys, str(SCENARIOS / "stable.json"), "--stop-time", "0", "--linearize", "analytic", "--out", str(out_dir)
+    )
     assert code == 0
     assert "nothing to simulate" in out
-    assert sorted(p.name for p in out_dir.iterdir()) == ["scenario.json"]
+    assert "degree of stability" in out and "stable" in out
+    assert sorted(p.name for p in out_dir.iterdir()) == ["linear.json", "scenario.json"]
     assert load_scenario(out_dir / "scenario.json").simulation.stop_time == 0.0
+    linear = json.loads((out_dir / "linear.json").read_text())
+    assert linear["stable"] is True and linear["degree_of_stability"] < 0 and linear["method"] == "analytic"
 
 
 # --------------------------------------------------------------------------- end to end, real master
@@ -298,6 +303,7 @@ def test_cli_passes_options_to_master(
 ) -> None:
     calls = use_fake_master(monkeypatch, fake_result(20.0))
     argv = [str(SCENARIOS / "stable.json"), "--master", "jacobi", "--stop-time", "20", "--fmu-dir", str(tmp_path)]
+    argv.append("--no-linearize")
     code, out, _ = run_cli(capsys, *argv, "--out", str(tmp_path / "o"), "--no-plots")
     assert code == 0
     (call,) = calls
@@ -308,7 +314,7 @@ def test_cli_passes_options_to_master(
 
 def test_cli_fmu_missing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
     use_fake_master(monkeypatch, FmuMissingError("FMU not found: fmus/LeadingHull.fmu"))
-    code, out, err = run_cli(capsys, str(SCENARIOS / "stable.json"), "--out", str(tmp_path / "o"))
+    code, out, err = run_cli(capsys, str(SCENARIOS / "stable.json"), "--no-linearize", "--out", str(tmp_path / "o"))
     assert code == 1 and out == ""
     assert err.strip() == ("error: FMU not found: fmus/LeadingHull.fmu (run python build_fmus.py to build the FMUs)")
     assert not (tmp_path / "o").exists()

@@ -28,6 +28,7 @@ from .errors import TowfmuError
 from .fmu_catalog import FMUS, PHYSICS_DIR, FmuSpec, default_fmu_dir
 from .physics.descriptions import UNIT_DEFINITIONS
 
+
 class BuildError(TowfmuError):
     """An FMU could not be built (a tool missing, a script failing)."""
 
@@ -174,7 +175,9 @@ def build_fmu(spec: FmuSpec, out_dir: Path, force: bool = False) -> BuildOutcome
     return BuildOutcome(spec.model_identifier, target, True)
 
 
-def build_all(out_dir: Optional[Path] = None, names: Iterable[str] = tuple(FMUS), force: bool = False) -> List[BuildOutcome]:
+def build_all(
+    out_dir: Optional[Path] = None, names: Iterable[str] = tuple(FMUS), force: bool = False
+) -> List[BuildOutcome]:
     """Build the named FMUs (all four by default)."""
     out = Path(out_dir or default_fmu_dir())
     return [build_fmu(FMUS[name], out, force) for name in names]

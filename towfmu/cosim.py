@@ -23,5 +23,11 @@ def simulate_scenario(
     h = step_size or sim.step_size
     every = max(1, int(round(sim.output_interval / h)))
     return simulate(
-        towing_pair(scenario), sim.stop_time, h, algorithm or sim.master, every, fmu_dir=fmu_dir, progress=progress,
+        towing_pair(scenario),
+        sim.stop_time,
+        h,
+        algorithm or sim.master,
+        every,
+        fmu_dir=fmu_dir,
+        progress=progress,
     )

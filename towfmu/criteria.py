@@ -34,8 +34,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from towfmu.linear.closed_form import ParameterError, ShipLike, ship_arrays
 
-__all__ = ["ClassicalArrays", "ClassicalVerdict", "classical_coefficients", "classical_criteria_arrays",
-           "classical_criteria"]  # fmt: skip
+__all__ = [
+    "ClassicalArrays",
+    "ClassicalVerdict",
+    "classical_coefficients",
+    "classical_criteria_arrays",
+    "classical_criteria",
+]
 
 E1Choice = Literal["thesis", "model"]
 
@@ -151,8 +156,10 @@ class ClassicalVerdict:
     def describe(self) -> str:
         """A few lines stating both criteria and the verdict."""
         rel = ">" if self.attachment_ok else "<="
-        crit = f"T > -alpha2/alpha1 = {self.critical_tension:.6g}" if self.alpha1 > 0 else (
-            f"T < -alpha2/alpha1 = {self.critical_tension:.6g} (alpha1 <= 0)"
+        crit = (
+            f"T > -alpha2/alpha1 = {self.critical_tension:.6g}"
+            if self.alpha1 > 0
+            else (f"T < -alpha2/alpha1 = {self.critical_tension:.6g} (alpha1 <= 0)")
         )
         note = " (negative: always satisfied)" if self.alpha1 > 0 and self.critical_tension < 0 else ""
         return "\n".join(

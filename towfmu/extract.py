@@ -115,7 +115,7 @@ class Linearizer:
                 port = self.execution.instances[inst_name].port(names)
                 self._port_objs[(inst_name, suffix)] = (port, ("v", "r", "psi", "y"))
 
-    def __enter__(self) -> "Linearizer":
+    def __enter__(self) -> Linearizer:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -159,7 +159,7 @@ class Linearizer:
     @staticmethod
     def _starts(x: np.ndarray, instance: str) -> Dict[str, float]:
         return {
-            _STATE_VARS[n][2]: float(v) for v, n in zip(x, STATE_ORDER) if _STATE_VARS[n][0] == instance
+            _STATE_VARS[n][2]: float(v) for v, n in zip(x, STATE_ORDER, strict=False) if _STATE_VARS[n][0] == instance
         }
 
     def _initialize_at(self, x: np.ndarray, overrides: Mapping[str, Mapping[str, float]]) -> None:
@@ -194,7 +194,7 @@ class Linearizer:
         for inst_name in ("leading", "trailing"):
             port, names = self._port_objs[(inst_name, suffix)]
             self.execution.instances[inst_name].read(port)
-            self._ports[(inst_name, suffix)] = dict(zip(names, port.values))
+            self._ports[(inst_name, suffix)] = dict(zip(names, port.values, strict=False))
 
     def _flow(self, states, h: float, algorithm) -> np.ndarray:
         """The hull states after one macro step of size h from the given FMU states."""
@@ -213,14 +213,18 @@ class Linearizer:
         return self._state_vector("_dot")
 
     def _central(self, fn, prepared, eps: float) -> np.ndarray:
-        return np.column_stack([
-            (fn(prepared[(eps, j, 1.0)]) - fn(prepared[(eps, j, -1.0)])) / (2 * eps) for j in range(len(STATE_ORDER))
-        ])
+        return np.column_stack(
+            [(fn(prepared[(eps, j, 1.0)]) - fn(prepared[(eps, j, -1.0)])) / (2 * eps) for j in range(len(STATE_ORDER))]
+        )
 
     # -- public ----------------------------------------------------------------------
     def step_map(
-        self, operating_point=None, step_size: float = 0.01, algorithm: str = "second-order",
-        eps: float = 1e-6, overrides=None,
+        self,
+        operating_point=None,
+        step_size: float = 0.01,
+        algorithm: str = "second-order",
+        eps: float = 1e-6,
+        overrides=None,
     ) -> StepMap:
         """The linearised discrete map of one macro step of `algorithm` at `step_size`."""
         x0 = _operating_vector(operating_point)
@@ -261,6 +265,7 @@ class Linearizer:
                 J_check = self._central(self._rates, prepared, big)
                 err = 0.0
             else:
+
                 def flow_log(e: float, h: float) -> np.ndarray:
                     return logm(self._central(lambda st: self._flow(st, h, algo), prepared, e)).real / h
 
@@ -284,9 +289,15 @@ class Linearizer:
             warnings.append(f"step-size extrapolation error estimate {err / scale:.2e} (relative) exceeds 1e-6")
         sm = self.step_map(operating_point, with_step_map, algorithm, eps, overrides) if with_step_map else None
         return LinearModel(
-            jacobian=J, analysis=eigen_analysis(J, STATE_ORDER, tol), method=method,
-            operating_point=dict(zip(STATE_ORDER, map(float, x0))), perturbation=eps, error_estimate=err,
-            perturbation_disagreement=disagreement, warnings=warnings, step_map=sm,
+            jacobian=J,
+            analysis=eigen_analysis(J, STATE_ORDER, tol),
+            method=method,
+            operating_point=dict(zip(STATE_ORDER, map(float, x0), strict=False)),
+            perturbation=eps,
+            error_estimate=err,
+            perturbation_disagreement=disagreement,
+            warnings=warnings,
+            step_map=sm,
             wall_time=_time.perf_counter() - wall0,
         )
 

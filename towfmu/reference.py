@@ -33,8 +33,9 @@ STATE_ORDER = ("v2", "r2", "v1", "r1", "y2", "y1", "psi2", "psi1")
 
 
 def _coeffs(ship: ShipData):
-    return hull_coefficients(ship.m, ship.Iz, ship.Yv, ship.Yr, ship.Nv, ship.Nr,
-                             ship.Yvdot, ship.Yrdot, ship.Nvdot, ship.Nrdot, ship.u)
+    return hull_coefficients(
+        ship.m, ship.Iz, ship.Yv, ship.Yr, ship.Nv, ship.Nr, ship.Yvdot, ship.Yrdot, ship.Nvdot, ship.Nrdot, ship.u
+    )
 
 
 class PairOde:
@@ -94,16 +95,35 @@ def solve_reference(
 
     past_limit.terminal = True
     wall0 = _time.perf_counter()
-    sol = solve_ivp(ode, (float(t_eval[0]), float(t_eval[-1])), initial_state(scenario), method=method,
-                    t_eval=t_eval, rtol=rtol, atol=atol, events=past_limit)
+    sol = solve_ivp(
+        ode,
+        (float(t_eval[0]), float(t_eval[-1])),
+        initial_state(scenario),
+        method=method,
+        t_eval=t_eval,
+        rtol=rtol,
+        atol=atol,
+        events=past_limit,
+    )
     x = sol.y
     signals = {name: x[i].copy() for i, name in enumerate(STATE_ORDER)}
     alg = np.array([ode.algebraic(x[:, j]) for j in range(x.shape[1])]).reshape(-1, 3)
     signals["gamma"], signals["delta"] = alg[:, 1].copy(), alg[:, 2].copy()
     completed = sol.status == 0
     stop = float(sol.t[-1]) if len(sol.t) else 0.0
-    message = "completed" if completed else (
-        f"towline angle past 90 degrees at t = {sol.t_events[0][0]:.6g}" if sol.status == 1 else sol.message)
-    return SimulationResult(time=sol.t.copy(), signals=signals, completed=completed, message=message,
-                            stop_time_reached=stop, wall_time=_time.perf_counter() - wall0,
-                            algorithm=f"solve_ivp {method} rtol={rtol:g}", step_size=0.0, n_steps=int(sol.nfev))
+    message = (
+        "completed"
+        if completed
+        else (f"towline angle past 90 degrees at t = {sol.t_events[0][0]:.6g}" if sol.status == 1 else sol.message)
+    )
+    return SimulationResult(
+        time=sol.t.copy(),
+        signals=signals,
+        completed=completed,
+        message=message,
+        stop_time_reached=stop,
+        wall_time=_time.perf_counter() - wall0,
+        algorithm=f"solve_ivp {method} rtol={rtol:g}",
+        step_size=0.0,
+        n_steps=int(sol.nfev),
+    )

@@ -2,6 +2,11 @@
 
     python -m towfmu.run scenarios/stable.json [--out DIR] [--master NAME] [--step-size H]
                          [--stop-time T] [--no-plots] [--quiet] [--fmu-dir DIR]
+                         [--linearize cosim|analytic|both | --no-linearize]
+
+Before simulating it linearises the coupled system at straight-line towing,
+prints the eigenvalue table, the coupled and the classical verdicts, and
+writes DIR/linear.json; a stop time of 0 only linearises.
 
 Exit status: 0 the run completed; 1 it stopped early (the towline passed 90
 degrees, ...) or could not run (FMUs missing, master failure, cannot write the
@@ -20,6 +25,7 @@ from typing import Any, NoReturn
 
 from towfmu.errors import FmuMissingError, ScenarioError, SimulationError, TowfmuError
 from towfmu.scenario import MASTERS, Scenario, check_gains, load_scenario, parse_scenario, read_scenario_json
+from towfmu.stability import LINEARIZE_CHOICES, stability_report, write_linear_json
 
 __all__ = ["EXIT_FAILED", "EXIT_OK", "EXIT_USAGE", "build_parser", "load_with_overrides", "main"]
 
@@ -83,8 +89,13 @@ def build_parser() -> argparse.ArgumentParser:
         help="directory holding the built FMUs (default: the master's default, fmus/; build with "
         "python build_fmus.py)",
     )  # fmt: skip
-    # Later features add their options here (e.g. --linearize cosim|analytic|both) and act on them in
-    # main() between validation and simulation (see _before_simulation).
+    p.add_argument(
+        "--linearize", metavar="HOW", choices=LINEARIZE_CHOICES, default="both",
+        help="how to get the 8x8 Jacobian at straight-line towing for the stability verdict: 'cosim' (perturb "
+        "the coupled FMUs), 'analytic' (the thesis' closed form) or 'both' (default; prints their largest "
+        "difference); written to DIR/linear.json",
+    )  # fmt: skip
+    p.add_argument("--no-linearize", action="store_true", help="skip the linearisation and stability verdict")
     return p
 
 
@@ -120,8 +131,24 @@ def _load_master() -> Callable[..., Any]:
     return simulate_scenario
 
 
-def _before_simulation(scenario: Scenario, args: argparse.Namespace) -> int | None:
-    """Hook for steps between validation and simulation (e.g. linearisation); an int ends the run."""
+def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Path) -> int | None:
+    """Linearise and print the stability verdict (writes DIR/linear.json); an int ends the run."""
+    if args.no_linearize:
+        return None
+    try:
+        report = stability_report(scenario, args.linearize, fmu_dir=args.fmu_dir)
+        write_linear_json(report, out_dir / "linear.json")
+    except FmuMissingError as exc:
+        hint = "" if "build_fmus" in str(exc) else " (run python build_fmus.py to build the FMUs)"
+        _err(f"{exc}{hint}")
+        return EXIT_FAILED
+    except (TowfmuError, RuntimeError) as exc:
+        _err(f"linearisation failed: {exc}")
+        return EXIT_FAILED
+    except OSError as exc:
+        _err(f"cannot write the results to {out_dir}: {exc}")
+        return EXIT_FAILED
+    print(report.format())
     return None
 
 
@@ -158,7 +185,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return EXIT_FAILED
     out_dir: Path = args.out if args.out is not None else Path("results") / scenario.name
 
-    status = _before_simulation(scenario, args)
+    status = _before_simulation(scenario, args, out_dir)
     if status is not None:
         return status
 

@@ -18,11 +18,16 @@ if TYPE_CHECKING:  # pragma: no cover
 
 #: The signals a run records, in the thesis' naming: name -> (instance, variable).
 PAIR_SIGNALS: Dict[str, Tuple[str, str]] = {
-    "y1": ("leading", "y"), "y2": ("trailing", "y"),
-    "psi1": ("leading", "psi"), "psi2": ("trailing", "psi"),
-    "v1": ("leading", "v"), "v2": ("trailing", "v"),
-    "r1": ("leading", "r"), "r2": ("trailing", "r"),
-    "delta": ("controller", "delta"), "gamma": ("towline", "gamma"),
+    "y1": ("leading", "y"),
+    "y2": ("trailing", "y"),
+    "psi1": ("leading", "psi"),
+    "psi2": ("trailing", "psi"),
+    "v1": ("leading", "v"),
+    "v2": ("trailing", "v"),
+    "r1": ("leading", "r"),
+    "r2": ("trailing", "r"),
+    "delta": ("controller", "delta"),
+    "gamma": ("towline", "gamma"),
 }
 
 #: The eight hull states in the thesis' order, as (instance, output, start parameter).
@@ -65,7 +70,7 @@ class SystemDescription:
     guards: Sequence[Guard] = ()
     name: str = "system"
 
-    def with_parameters(self, changes: Mapping[str, Mapping[str, float]]) -> "SystemDescription":
+    def with_parameters(self, changes: Mapping[str, Mapping[str, float]]) -> SystemDescription:
         """A copy with some instances' parameters changed: {instance: {name: value}}."""
         comps = dict(self.components)
         for inst, params in changes.items():
@@ -94,15 +99,23 @@ def _connect(pairs: Sequence[Tuple[str, str]]) -> Tuple[Connection, ...]:
 
 
 #: The connections of the towing pair.
-PAIR_CONNECTIONS = _connect([
-    ("leading.y", "towline.y1"), ("leading.psi", "towline.psi1"),
-    ("trailing.y", "towline.y2"), ("trailing.psi", "towline.psi2"),
-    ("leading.psi", "controller.psi1"), ("leading.v", "controller.v1"),
-    ("leading.r", "controller.r1"), ("leading.y", "controller.y1"),
-    ("towline.gamma", "leading.gamma"), ("towline.tension", "leading.tension"),
-    ("towline.gamma", "trailing.gamma"), ("towline.tension", "trailing.tension"),
-    ("controller.delta", "leading.delta"),
-])
+PAIR_CONNECTIONS = _connect(
+    [
+        ("leading.y", "towline.y1"),
+        ("leading.psi", "towline.psi1"),
+        ("trailing.y", "towline.y2"),
+        ("trailing.psi", "towline.psi2"),
+        ("leading.psi", "controller.psi1"),
+        ("leading.v", "controller.v1"),
+        ("leading.r", "controller.r1"),
+        ("leading.y", "controller.y1"),
+        ("towline.gamma", "leading.gamma"),
+        ("towline.tension", "leading.tension"),
+        ("towline.gamma", "trailing.gamma"),
+        ("towline.tension", "trailing.tension"),
+        ("controller.delta", "leading.delta"),
+    ]
+)
 
 
 def _hull_parameters(ship, attachment: float, initial: Mapping[str, float], index: str) -> Dict[str, float]:
@@ -115,23 +128,36 @@ def _hull_parameters(ship, attachment: float, initial: Mapping[str, float], inde
     return params
 
 
-def towing_pair(scenario: "Scenario", gains: Optional[Sequence[float]] = None) -> SystemDescription:
+def towing_pair(scenario: Scenario, gains: Optional[Sequence[float]] = None) -> SystemDescription:
     """The four-FMU system of a scenario; gains (k_psi, k_v, k_r, k_y) default to the scenario's."""
     tow = scenario.towline
     k = tuple(gains) if gains is not None else tuple(scenario.controller.resolved_gains(scenario.leading))
     comps = {
-        "leading": Component("LeadingHull", _hull_parameters(
-            scenario.leading, tow.attachment_leading, scenario.initial, "1")),
-        "trailing": Component("TrailingHull", _hull_parameters(
-            scenario.trailing, tow.attachment_trailing, scenario.initial, "2")),
-        "towline": Component("Towline", {
-            "length": tow.length, "xp1": tow.attachment_leading, "xp2": tow.attachment_trailing,
-            "tension_parameter": tow.tension,
-        }),
-        "controller": Component("Controller", {
-            "k_psi": k[0], "k_v": k[1], "k_r": k[2], "k_y": k[3],
-            "rudder_limit": scenario.controller.rudder_limit,
-        }),
+        "leading": Component(
+            "LeadingHull", _hull_parameters(scenario.leading, tow.attachment_leading, scenario.initial, "1")
+        ),
+        "trailing": Component(
+            "TrailingHull", _hull_parameters(scenario.trailing, tow.attachment_trailing, scenario.initial, "2")
+        ),
+        "towline": Component(
+            "Towline",
+            {
+                "length": tow.length,
+                "xp1": tow.attachment_leading,
+                "xp2": tow.attachment_trailing,
+                "tension_parameter": tow.tension,
+            },
+        ),
+        "controller": Component(
+            "Controller",
+            {
+                "k_psi": k[0],
+                "k_v": k[1],
+                "k_r": k[2],
+                "k_y": k[3],
+                "rudder_limit": scenario.controller.rudder_limit,
+            },
+        ),
     }
     guard = Guard("towline", "sin_gamma", 1.0, "towline angle past 90 degrees (|sin gamma| >= 1)")
     return SystemDescription(comps, PAIR_CONNECTIONS, dict(PAIR_SIGNALS), (guard,), name=scenario.name)

@@ -6,7 +6,6 @@ Its outputs are computed from the current inputs when read (direct feedthrough).
 """
 
 from pythonfmu import Fmi2Slave
-from pythonfmu.enums import Fmi2Status
 from towfmu_controller_physics.components import Controller as ControllerModel
 from towfmu_controller_physics.fmi_variables import register_component
 

@@ -24,7 +24,13 @@ from towfmu.linear.closed_form import (
     uncontrolled_matrix,
 )
 from towfmu.linear.eigen import EigenAnalysis, Mode, eigen_analysis, format_table
-from towfmu.linear.gains import Gains, gains_for, plant_matrices, pole_placement_gains, poles_for_time_constant
+from towfmu.linear.gains import (
+    Gains,
+    gains_for,
+    plant_matrices,
+    pole_placement_gains,
+    poles_for_time_constant,
+)
 
 __all__ = [
     "GAIN_ORDER",

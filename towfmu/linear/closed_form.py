@@ -289,9 +289,7 @@ def uncontrolled_matrix(
     # a slip for the product Nvdot1*Yrdot1 used by every other coefficient and by Appendices G-L.
     # hull_arrays uses the product.
     h1 = hull_arrays(leading, "leading", tension, xp1)
-    shape = np.broadcast_shapes(
-        L.shape, xp1.shape, xp2.shape, *(a.shape for a in h1), *(a.shape for a in h2)
-    )
+    shape = np.broadcast_shapes(L.shape, xp1.shape, xp2.shape, *(a.shape for a in h1), *(a.shape for a in h2))
     A = np.zeros(shape + (7, 7))
     A[..., 0, 0] = h2.Avv
     A[..., 0, 1] = h2.Avr

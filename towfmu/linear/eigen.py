@@ -21,7 +21,7 @@ __all__ = ["Mode", "EigenAnalysis", "eigen_analysis", "format_table", "ship_of_s
 
 
 def ship_of_state(state: str) -> Optional[str]:
-    """"leading" for a state name ending in 1, "trailing" for 2, None otherwise (e.g. y = y2 - y1)."""
+    """ "leading" for a state name ending in 1, "trailing" for 2, None otherwise (e.g. y = y2 - y1)."""
     if state.endswith("1"):
         return "leading"
     if state.endswith("2"):
@@ -104,11 +104,11 @@ class EigenAnalysis:
 def _mode(lam: complex, vec: NDArray, states: Sequence[str]) -> Mode:
     mag = np.abs(vec)
     big = mag.max()
-    shape = {s: float(a / big) if big > 0 else 0.0 for s, a in zip(states, mag)}
+    shape = {s: float(a / big) if big > 0 else 0.0 for s, a in zip(states, mag, strict=True)}
     sq = mag**2
     total = sq.sum()
     share: dict[str, float] = {"leading": 0.0, "trailing": 0.0}
-    for s, q in zip(states, sq):
+    for s, q in zip(states, sq, strict=True):
         key = ship_of_state(s) or "other"
         share[key] = share.get(key, 0.0) + float(q / total if total > 0 else 0.0)
     wn = abs(lam)

@@ -92,7 +92,7 @@ class SecondOrder(Algorithm):
             for _ in range(self.corrections):
                 c.read_dynamic()
                 c.propagate()
-                for node, u0, state in zip(dynamic, start_inputs, states):
+                for node, u0, state in zip(dynamic, start_inputs, states, strict=False):
                     node.pull()
                     vals = node.inputs.values
                     for i, a in enumerate(u0):
@@ -101,7 +101,7 @@ class SecondOrder(Algorithm):
                     node.instance.write(node.inputs)
                     node.instance.do_step(t, h)
         finally:
-            for node, state in zip(dynamic, states):
+            for node, state in zip(dynamic, states, strict=False):
                 node.instance.free_state(state)
         for node in c.feedthrough:
             node.instance.do_step(t, h)

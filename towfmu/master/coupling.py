@@ -60,7 +60,7 @@ def _topological(names: Sequence[str], edges: Mapping[str, set]) -> List[str]:
         if state.get(n) == 2:
             return
         if state.get(n) == 1:
-            loop = " -> ".join(path[path.index(n):] + (n,))
+            loop = " -> ".join(path[path.index(n) :] + (n,))
             raise SimulationError(f"algebraic loop among feedthrough instances: {loop}")
         state[n] = 1
         for m in sorted(edges.get(n, ())):
@@ -113,8 +113,12 @@ class Coupling:
         self.dynamic: List[Node] = [node for node in self.nodes.values() if not node.feedthrough]
         self.all: List[Node] = list(self.nodes.values())
         self.guards = [
-            (self.nodes[g.instance].outputs.values, self.nodes[g.instance].outputs.names.index(g.variable),
-             g.limit, g.message)
+            (
+                self.nodes[g.instance].outputs.values,
+                self.nodes[g.instance].outputs.names.index(g.variable),
+                g.limit,
+                g.message,
+            )
             for g in system.guards
         ]
         self.signal_names = tuple(system.signals)

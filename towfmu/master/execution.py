@@ -62,7 +62,7 @@ class Execution:
         self.time = 0.0
         self._fresh = True
 
-    def __enter__(self) -> "Execution":
+    def __enter__(self) -> Execution:
         return self
 
     def __exit__(self, *exc) -> None:
@@ -75,7 +75,9 @@ class Execution:
     def _fail(self, what: str, exc: Exception, t: float) -> SimulationError:
         return SimulationError(f"{what} failed at t = {t:.6g}: {exc}")
 
-    def initialize(self, start_time: float = 0.0, overrides: Optional[Mapping[str, Mapping[str, float]]] = None) -> None:
+    def initialize(
+        self, start_time: float = 0.0, overrides: Optional[Mapping[str, Mapping[str, float]]] = None
+    ) -> None:
         """(Re)initialise every instance with the system's parameters plus overrides."""
         overrides = overrides or {}
         for name, inst in self.instances.items():
@@ -155,8 +157,15 @@ class Execution:
         self.time = t
         times, signals = recorder.arrays()
         return SimulationResult(
-            time=times, signals=signals, completed=completed, message=message, stop_time_reached=t,
-            wall_time=_time.perf_counter() - wall0, algorithm=algo.name, step_size=step_size, n_steps=k,
+            time=times,
+            signals=signals,
+            completed=completed,
+            message=message,
+            stop_time_reached=t,
+            wall_time=_time.perf_counter() - wall0,
+            algorithm=algo.name,
+            step_size=step_size,
+            n_steps=k,
         )
 
     def _who_failed(self) -> str:

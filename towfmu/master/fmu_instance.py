@@ -16,8 +16,7 @@ from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from fmpy import extract, read_model_description
 from fmpy.fmi1 import FMICallException
-from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True
-from fmpy.fmi2 import defaultCallbacks
+from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True
 
 from ..errors import FmuMissingError, SimulationError
 
@@ -103,8 +102,10 @@ class FmuInstance:
         self._callbacks.allocateMemory = defaultCallbacks.allocateMemory
         self._callbacks.freeMemory = defaultCallbacks.freeMemory
         self.fmu = FMU2Slave(
-            guid=md.guid, unzipDirectory=directory,
-            modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name,
+            guid=md.guid,
+            unzipDirectory=directory,
+            modelIdentifier=md.coSimulation.modelIdentifier,
+            instanceName=instance_name,
         )
         self._instantiated = False
         self._initialized = False

@@ -17,8 +17,8 @@ from .equations import (
     hull_coefficients,
     hull_derivatives,
     rudder_command,
-    towline_sin_gamma,
     towline_load,
+    towline_sin_gamma,
 )
 from .integration import advance_hull, hull_rates, substep_count
 from .ships import SHIPS, ShipData, ship_by_name

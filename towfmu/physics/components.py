@@ -84,15 +84,26 @@ class Hull:
         specs += [VariableSpec(s, "output", d, u) for s, (d, u) in HULL_STATES.items()]
         # The derivatives feed through from the inputs: the extractor reads them.
         specs += [
-            VariableSpec(f"{s}_dot", "output", f"Time derivative of {s} at the current state and inputs", u, depends_on=inputs)
+            VariableSpec(
+                f"{s}_dot", "output", f"Time derivative of {s} at the current state and inputs", u, depends_on=inputs
+            )
             for s, (_d, u) in HULL_STATES.items()
         ]
         return specs
 
     def _coefficients(self):
         return hull_coefficients(
-            self.m, self.Iz, self.Yv, self.Yr, self.Nv, self.Nr,
-            self.Yvdot, self.Yrdot, self.Nvdot, self.Nrdot, self.u,
+            self.m,
+            self.Iz,
+            self.Yv,
+            self.Yr,
+            self.Nv,
+            self.Nr,
+            self.Yvdot,
+            self.Yrdot,
+            self.Nvdot,
+            self.Nrdot,
+            self.u,
         )
 
     def _rudder_load(self) -> Tuple[float, float]:
@@ -132,8 +143,16 @@ class Hull:
         rY, rN = self._rudder_load()
         n = substep_count(step_size, self.max_substep)
         state = advance_hull(
-            self._c, self.role, self.attachment, self.tension, self.gamma, rY, rN,
-            (self.v, self.r, self.psi, self.y), step_size, n,
+            self._c,
+            self.role,
+            self.attachment,
+            self.tension,
+            self.gamma,
+            rY,
+            rN,
+            (self.v, self.r, self.psi, self.y),
+            step_size,
+            n,
         )
         if not all(math.isfinite(x) for x in state):
             return f"{self.role} hull state is no longer finite: {state}"
@@ -169,12 +188,24 @@ class Towline:
             VariableSpec("psi1", "input", "Heading of the leading ship", "rad"),
             VariableSpec("y2", "input", "Lateral offset of the trailing ship", "L"),
             VariableSpec("psi2", "input", "Heading of the trailing ship", "rad"),
-            VariableSpec("gamma", "output", "Towline angle to the x axis, clamped to +-pi/2", "rad", depends_on=geometry),
-            VariableSpec("sin_gamma", "output", "sin(gamma) from the geometry; |sin_gamma| >= 1 is past 90 degrees",
-                         depends_on=geometry),
+            VariableSpec(
+                "gamma", "output", "Towline angle to the x axis, clamped to +-pi/2", "rad", depends_on=geometry
+            ),
+            VariableSpec(
+                "sin_gamma",
+                "output",
+                "sin(gamma) from the geometry; |sin_gamma| >= 1 is past 90 degrees",
+                depends_on=geometry,
+            ),
             VariableSpec("tension", "output", "Towline tension T"),
-            VariableSpec("past_limit", "output", "True when the towline is at or past 90 degrees",
-                         type="Boolean", variability="discrete", depends_on=geometry),
+            VariableSpec(
+                "past_limit",
+                "output",
+                "True when the towline is at or past 90 degrees",
+                type="Boolean",
+                variability="discrete",
+                depends_on=geometry,
+            ),
         ]
 
     @property
@@ -227,20 +258,25 @@ class Controller:
             VariableSpec("v1", "input", "Sway velocity of the leading ship"),
             VariableSpec("r1", "input", "Yaw rate of the leading ship", "rad"),
             VariableSpec("y1", "input", "Lateral offset of the leading ship", "L"),
-            VariableSpec("delta", "output", "Rudder angle -(k_psi psi1 + k_v v1 + k_r r1 + k_y y1), saturated",
-                         "rad", depends_on=state),
+            VariableSpec(
+                "delta",
+                "output",
+                "Rudder angle -(k_psi psi1 + k_v v1 + k_r r1 + k_y y1), saturated",
+                "rad",
+                depends_on=state,
+            ),
             VariableSpec("delta_demand", "output", "Rudder angle before saturation", "rad", depends_on=state),
         ]
 
     @property
     def delta(self) -> float:
-        return rudder_command(self.psi1, self.v1, self.r1, self.y1, self.k_psi, self.k_v, self.k_r, self.k_y,
-                              self.rudder_limit)
+        return rudder_command(
+            self.psi1, self.v1, self.r1, self.y1, self.k_psi, self.k_v, self.k_r, self.k_y, self.rudder_limit
+        )
 
     @property
     def delta_demand(self) -> float:
-        return rudder_command(self.psi1, self.v1, self.r1, self.y1, self.k_psi, self.k_v, self.k_r, self.k_y,
-                              math.inf)
+        return rudder_command(self.psi1, self.v1, self.r1, self.y1, self.k_psi, self.k_v, self.k_r, self.k_y, math.inf)
 
     def get_state(self) -> list:
         return [self.psi1, self.v1, self.r1, self.y1]

@@ -55,8 +55,17 @@ class HullCoefficients(NamedTuple):
 
 
 def hull_coefficients(
-    m: float, Iz: float, Yv: float, Yr: float, Nv: float, Nr: float,
-    Yvdot: float, Yrdot: float, Nvdot: float, Nrdot: float, u: float = 1.0,
+    m: float,
+    Iz: float,
+    Yv: float,
+    Yr: float,
+    Nv: float,
+    Nr: float,
+    Yvdot: float,
+    Yrdot: float,
+    Nvdot: float,
+    Nrdot: float,
+    u: float = 1.0,
 ) -> HullCoefficients:
     """Invert the hull's 2x2 added-mass matrix once; raises ValueError if singular."""
     a11, a12 = m - Yvdot, -Yrdot
@@ -72,7 +81,10 @@ def hull_coefficients(
         Avr=i11 * Yr_eff + i12 * Nr,
         Arv=i21 * Yv + i22 * Nv,
         Arr=i21 * Yr_eff + i22 * Nr,
-        Ev=i11, Fv=i12, Er=i21, Fr=i22,
+        Ev=i11,
+        Fv=i12,
+        Er=i21,
+        Fr=i22,
         u=u,
     )
 
@@ -89,17 +101,13 @@ def hull_derivatives(
     )
 
 
-def towline_sin_gamma(
-    y1: float, psi1: float, y2: float, psi2: float, length: float, xp1: float, xp2: float
-) -> float:
+def towline_sin_gamma(y1: float, psi1: float, y2: float, psi2: float, length: float, xp1: float, xp2: float) -> float:
     """sin of the towline angle gamma to the x axis (may exceed 1 in magnitude:
     the caller decides what a towline past 90 degrees means)."""
     return (y2 + xp2 * math.sin(psi2) - y1 + xp1 * math.sin(psi1)) / length
 
 
-def towline_load(
-    role: str, tension: float, gamma: float, psi: float, attachment: float
-) -> Tuple[float, float]:
+def towline_load(role: str, tension: float, gamma: float, psi: float, attachment: float) -> Tuple[float, float]:
     """Lateral force and yaw moment (Y, N) of the towline on one hull.
 
     role: LEADING or TRAILING; attachment: xp1 (aft of amidships) on the
@@ -114,8 +122,15 @@ def towline_load(
 
 
 def rudder_command(
-    psi1: float, v1: float, r1: float, y1: float,
-    k_psi: float, k_v: float, k_r: float, k_y: float, limit: float,
+    psi1: float,
+    v1: float,
+    r1: float,
+    y1: float,
+    k_psi: float,
+    k_v: float,
+    k_r: float,
+    k_y: float,
+    limit: float,
 ) -> float:
     """Full-state feedback delta = -(k_psi psi1 + k_v v1 + k_r r1 + k_y y1) [rad],
     saturated at +-limit."""

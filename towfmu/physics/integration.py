@@ -22,8 +22,16 @@ def substep_count(step_size: float, max_substep: float) -> int:
 
 
 def hull_rates(
-    c: HullCoefficients, role: str, attachment: float, tension: float, gamma: float,
-    rudder_Y: float, rudder_N: float, v: float, r: float, psi: float,
+    c: HullCoefficients,
+    role: str,
+    attachment: float,
+    tension: float,
+    gamma: float,
+    rudder_Y: float,
+    rudder_N: float,
+    v: float,
+    r: float,
+    psi: float,
 ) -> State:
     """(v', r', psi', y') of a hull under the held towline and rudder inputs.
 
@@ -42,8 +50,16 @@ def hull_rates(
 
 
 def advance_hull(
-    c: HullCoefficients, role: str, attachment: float, tension: float, gamma: float,
-    rudder_Y: float, rudder_N: float, state: State, step_size: float, substeps: int,
+    c: HullCoefficients,
+    role: str,
+    attachment: float,
+    tension: float,
+    gamma: float,
+    rudder_Y: float,
+    rudder_N: float,
+    state: State,
+    step_size: float,
+    substeps: int,
 ) -> State:
     """Advance (v, r, psi, y) by step_size with `substeps` RK4 steps, inputs held."""
     if role not in (LEADING, TRAILING):

@@ -12,7 +12,17 @@ from typing import Dict, Optional
 
 #: Names of the coefficients every hull has, in a fixed order.
 HULL_COEFFICIENT_NAMES = (
-    "m", "Iz", "Yv", "Yr", "Nv", "Nr", "Yvdot", "Yrdot", "Nvdot", "Nrdot", "u",
+    "m",
+    "Iz",
+    "Yv",
+    "Yr",
+    "Nv",
+    "Nr",
+    "Yvdot",
+    "Yrdot",
+    "Nvdot",
+    "Nrdot",
+    "u",
 )
 #: Names of the rudder coefficients.
 RUDDER_COEFFICIENT_NAMES = ("Ydelta", "Ndelta")
@@ -56,7 +66,7 @@ class ShipData:
             out.pop("Ndelta")
         return out
 
-    def replace(self, **changes: float) -> "ShipData":
+    def replace(self, **changes: float) -> ShipData:
         """A copy with some coefficients changed."""
         data = {f.name: getattr(self, f.name) for f in fields(self)}
         data.update(changes)
@@ -65,16 +75,36 @@ class ShipData:
 
 #: SLICE, the leading (towing) ship, with the rudder of Appendix F.
 SLICE = ShipData(
-    m=0.018078, Iz=0.0007, Yv=-0.07893, Yr=-0.004044, Nv=-0.016428, Nr=-0.010332,
-    Yvdot=-0.051328, Yrdot=0.005617, Nvdot=-0.001945, Nrdot=-0.00564,
-    u=1.0, Ydelta=0.0103, Ndelta=-0.0051, name="SLICE",
+    m=0.018078,
+    Iz=0.0007,
+    Yv=-0.07893,
+    Yr=-0.004044,
+    Nv=-0.016428,
+    Nr=-0.010332,
+    Yvdot=-0.051328,
+    Yrdot=0.005617,
+    Nvdot=-0.001945,
+    Nrdot=-0.00564,
+    u=1.0,
+    Ydelta=0.0103,
+    Ndelta=-0.0051,
+    name="SLICE",
 )
 
 #: Kaimalino, the trailing (towed) ship.
 KAIMALINO = ShipData(
-    m=0.018, Iz=0.00069412, Yv=-0.1183, Yr=-0.0042, Nv=-0.0187, Nr=-0.0176,
-    Yvdot=-0.0184, Yrdot=-0.0011, Nvdot=-0.0008489, Nrdot=-0.0090,
-    u=1.0, name="Kaimalino",
+    m=0.018,
+    Iz=0.00069412,
+    Yv=-0.1183,
+    Yr=-0.0042,
+    Nv=-0.0187,
+    Nr=-0.0176,
+    Yvdot=-0.0184,
+    Yrdot=-0.0011,
+    Nvdot=-0.0008489,
+    Nrdot=-0.0090,
+    u=1.0,
+    name="Kaimalino",
 )
 
 #: Named ships, by the names scenarios use.

@@ -1,0 +1,140 @@
+"""A scenario's stability verdict: the Jacobian from the co-simulation and/or the
+closed form, the eigen-analysis, the classical criteria, and DIR/linear.json.
+
+This is what ``python -m towfmu.run --linearize`` prints and writes.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from .criteria import ClassicalVerdict, classical_criteria
+from .linear.closed_form import STATE_ORDER, coupled_matrix
+from .linear.eigen import EigenAnalysis, eigen_analysis, format_table
+from .scenario import Scenario
+
+LINEARIZE_CHOICES = ("cosim", "analytic", "both")
+
+
+@dataclass
+class StabilityReport:
+    """jacobian: the one the verdict uses (co-simulation's when extracted);
+    analytic_jacobian: the closed form's (None for 'cosim' alone)."""
+
+    scenario: str
+    method: str
+    jacobian: np.ndarray
+    analysis: EigenAnalysis
+    analytic_jacobian: Optional[np.ndarray]
+    max_abs_difference: Optional[float]
+    classical: ClassicalVerdict
+    extraction: Optional[object] = None  # towfmu.extract.LinearModel
+
+    def to_json_dict(self) -> dict:
+        a = self.analysis
+        out = {
+            "state_order": list(STATE_ORDER),
+            "jacobian": self.jacobian.tolist(),
+            "eigenvalues": [[float(z.real), float(z.imag)] for z in a.eigenvalues],
+            "degree_of_stability": float(a.degree_of_stability),
+            "stable": bool(a.stable),
+            "verdict": a.verdict,
+            "method": self.method,
+            "analytic_jacobian": None if self.analytic_jacobian is None else self.analytic_jacobian.tolist(),
+            "max_abs_difference": self.max_abs_difference,
+            "modes": [m.to_json_dict() for m in a.modes],
+            "classical_criteria": {
+                "xp2": self.classical.xp2,
+                "nv_over_yv": self.classical.nv_over_yv,
+                "attachment_ok": self.classical.attachment_ok,
+                "alpha1": self.classical.alpha1,
+                "alpha2": self.classical.alpha2,
+                "critical_tension": self.classical.critical_tension,
+                "tension_ok": self.classical.tension_ok,
+                "stable": self.classical.stable,
+            },
+        }
+        if self.extraction is not None:
+            x = self.extraction
+            out["extraction"] = {
+                "method": x.method,
+                "perturbation": x.perturbation,
+                "error_estimate": x.error_estimate,
+                "perturbation_disagreement": x.perturbation_disagreement,
+                "warnings": list(x.warnings),
+                "wall_time_s": x.wall_time,
+            }
+        return out
+
+    def format(self) -> str:
+        lines = [f"linearised at straight-line towing ({self.method}):", format_table(self.analysis)]
+        if self.max_abs_difference is not None:
+            lines.append(f"co-simulation vs closed-form Jacobian: largest difference {self.max_abs_difference:.3e}")
+        if self.extraction is not None:
+            for w in self.extraction.warnings:
+                lines.append(f"warning: {w}")
+        lines.append(self.classical.describe())
+        coupled = self.analysis.verdict
+        if self.classical.stable and coupled == "unstable":
+            lines.append("=> the classical criteria call this case stable; the coupled pair is UNSTABLE")
+        else:
+            lines.append(
+                f"=> coupled verdict: {coupled}; classical verdict: {'stable' if self.classical.stable else 'unstable'}"
+            )
+        return "\n".join(lines)
+
+
+def analytic_jacobian(scenario: Scenario) -> np.ndarray:
+    """The closed-form 8x8 (thesis state order) at the scenario's parameters and gains."""
+    tow = scenario.towline
+    gains = np.asarray(scenario.controller.resolved_gains(scenario.leading), dtype=float)
+    return coupled_matrix(
+        scenario.leading,
+        scenario.trailing,
+        tow.tension,
+        tow.length,
+        tow.attachment_leading,
+        tow.attachment_trailing,
+        gains,
+    )
+
+
+def stability_report(scenario: Scenario, method: str = "both", fmu_dir: Optional[Path] = None) -> StabilityReport:
+    """Linearise the scenario by `method` in LINEARIZE_CHOICES and judge it."""
+    if method not in LINEARIZE_CHOICES:
+        raise ValueError(f"--linearize must be one of {', '.join(LINEARIZE_CHOICES)}, not {method!r}")
+    A = analytic_jacobian(scenario) if method in ("analytic", "both") else None
+    extraction = None
+    if method in ("cosim", "both"):
+        from .extract import linearize_scenario
+
+        extraction = linearize_scenario(scenario, fmu_dir=fmu_dir)
+        J = extraction.jacobian
+        analysis = extraction.analysis
+    else:
+        J = A
+        analysis = eigen_analysis(A)
+    diff = float(np.max(np.abs(J - A))) if method == "both" else None
+    tow = scenario.towline
+    classical = classical_criteria(scenario.trailing, tow.tension, tow.length, tow.attachment_trailing)
+    return StabilityReport(
+        scenario.name,
+        {"cosim": "cosim", "analytic": "analytic", "both": "cosim+analytic"}[method],
+        J,
+        analysis,
+        A if method != "cosim" else None,
+        diff,
+        classical,
+        extraction,
+    )
+
+
+def write_linear_json(report: StabilityReport, path: Path) -> Path:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(report.to_json_dict(), indent=2) + "\n", encoding="utf-8")
+    return path
