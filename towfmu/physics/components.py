@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import List, Optional, Sequence, Tuple
 
-from .descriptions import HULL_COEFFICIENTS, HULL_STATES, RUDDER_COEFFICIENTS
+from .descriptions import HULL_COEFFICIENTS, HULL_STATES, RATE_UNITS, RUDDER_COEFFICIENTS
 from .equations import LEADING, TRAILING, hull_coefficients, rudder_command, towline_sin_gamma
 from .integration import advance_hull, hull_rates, substep_count
 from .ships import KAIMALINO, SLICE, ShipData
@@ -73,7 +73,7 @@ class Hull:
         if self.has_rudder:
             specs += [_param(n, d, u) for n, (d, u) in RUDDER_COEFFICIENTS.items()]
         specs.append(_param("attachment", f"Towline attachment point, {where} of amidships", "L"))
-        specs.append(_param("max_substep", "Longest internal RK4 substep within a communication step"))
+        specs.append(_param("max_substep", "Longest internal RK4 substep within a communication step", "T"))
         specs += [_param(f"{s}_start", f"Initial {d[0].lower()}{d[1:]}", u) for s, (d, u) in HULL_STATES.items()]
         specs.append(VariableSpec("tension", "input", "Towline tension T, held across a step"))
         specs.append(VariableSpec("gamma", "input", "Towline angle to the x axis, held across a step", "rad"))
@@ -249,14 +249,14 @@ class Controller:
     def variables(self) -> List[VariableSpec]:
         state = ("psi1", "v1", "r1", "y1")
         return [
-            _param("k_psi", "Gain on the heading psi1", "1"),
-            _param("k_v", "Gain on the sway velocity v1", "1"),
-            _param("k_r", "Gain on the yaw rate r1", "1"),
-            _param("k_y", "Gain on the lateral offset y1", "1"),
+            _param("k_psi", "Gain on the heading psi1 [rad of rudder per rad]", "1"),
+            _param("k_v", "Gain on the sway velocity v1 [rad of rudder per unit v]", "rad"),
+            _param("k_r", "Gain on the yaw rate r1 [rad of rudder per rad/T]", "T"),
+            _param("k_y", "Gain on the lateral offset y1 [rad of rudder per ship length]", "rad/L"),
             _param("rudder_limit", "Rudder saturation limit", "rad"),
             VariableSpec("psi1", "input", "Heading of the leading ship", "rad"),
             VariableSpec("v1", "input", "Sway velocity of the leading ship"),
-            VariableSpec("r1", "input", "Yaw rate of the leading ship", "rad"),
+            VariableSpec("r1", "input", "Yaw rate of the leading ship", "rad/T"),
             VariableSpec("y1", "input", "Lateral offset of the leading ship", "L"),
             VariableSpec(
                 "delta",

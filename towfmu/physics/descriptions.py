@@ -27,14 +27,23 @@ RUDDER_COEFFICIENTS = {
 }
 HULL_STATES = {
     "v": ("Sway velocity (ship-fixed, to starboard), per towing speed", "1"),
-    "r": ("Yaw rate", "rad"),
+    "r": ("Yaw rate", "rad/T"),
     "psi": ("Heading angle from the nominal track", "rad"),
     "y": ("Lateral offset of the ship's centre from the nominal track", "L"),
 }
-#: Unit definitions declared in every FMU: name -> SI base-unit exponents (dimensionless here).
+#: Time derivative units: unit of x -> unit of dx/dt (time in T = L/U).
+RATE_UNITS = {"1": "1/T", "rad/T": "rad/T2", "rad": "rad/T", "L": "L/T"}
+#: Unit definitions declared in every FMU (all nondimensional: L = ship length,
+#: T = L/U the time one ship length takes at the towing speed U).
 UNIT_DEFINITIONS = {
-    "1": "nondimensional (ship lengths, towing speed, 0.5 rho U^2 L^2 based)",
+    "1": "nondimensional (velocities per towing speed U; forces per 0.5 rho U^2 L^2)",
     "L": "ship lengths",
+    "T": "time one ship length takes at the towing speed, L/U",
     "rad": "radian",
     "1/rad": "per radian",
+    "1/T": "per unit time L/U",
+    "L/T": "ship lengths per unit time (= per towing speed)",
+    "rad/T": "radians per unit time L/U",
+    "rad/T2": "radians per unit time squared",
+    "rad/L": "radians per ship length",
 }
