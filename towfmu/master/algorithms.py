@@ -84,6 +84,11 @@ class SecondOrder(Algorithm):
 
     def step(self, c: Coupling, t: float, h: float) -> None:
         dynamic = c.dynamic
+        # The feedthrough instances step first, with their inputs at t (FMI: inputs
+        # set before doStep hold at the start of the step); the predictor then
+        # evaluates them at t + h, where they now are.
+        for node in c.feedthrough:
+            node.instance.do_step(t, h)
         start_inputs = [list(node.inputs.values) for node in dynamic]
         states = [node.instance.get_state() for node in dynamic]
         try:
@@ -103,8 +108,6 @@ class SecondOrder(Algorithm):
         finally:
             for node, state in zip(dynamic, states, strict=False):
                 node.instance.free_state(state)
-        for node in c.feedthrough:
-            node.instance.do_step(t, h)
         c.exchange()
 
 

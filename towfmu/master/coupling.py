@@ -172,7 +172,7 @@ class Coupling:
         """The message of the first guard violated at the cached values, or None."""
         for values, slot, limit, message in self.guards:
             if not abs(values[slot]) < limit:  # also catches NaN
-                return message
+                return f"{message}, value {values[slot]:.6g}"
         return None
 
     def sample(self) -> List[float]:

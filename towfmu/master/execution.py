@@ -148,10 +148,11 @@ class Execution:
                         completed, message = False, f"{guard} at t = {t:.6g}"
                         break
             except FMICallException as exc:
-                who = self._who_failed()
                 completed = False
-                message = f"{who} failed in step from t = {t:.6g} ({exc})"
-        final = c.sample()
+                message = f"{self._who_failed()} in the step from t = {t:.6g} to {t + step_size:.6g} ({exc})"
+                final = None  # the cached values may be half-way through the failed step
+        if completed or guard is not None:
+            final = c.sample()
         for o in obs:
             o.finished(t, final)
         self.time = t
@@ -169,11 +170,11 @@ class Execution:
         )
 
     def _who_failed(self) -> str:
-        """The instance whose log holds the newest error (best effort)."""
-        for name, inst in self.instances.items():
-            if inst.messages:
-                return f"FMU {name!r}: {inst.last_message()};"
-        return "an FMU"
+        """The FMU that logged last, and what it said (FMI calls carry no instance name)."""
+        newest = max(self.instances.values(), key=lambda inst: inst.last_log_sequence)
+        if newest.last_log_sequence < 0:
+            return "an FMU refused to continue"
+        return f"FMU {newest.name!r} refused to continue: {newest.last_message()}"
 
 
 def simulate(

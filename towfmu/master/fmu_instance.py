@@ -8,6 +8,7 @@ arrays built once here (a :class:`Port` per group of variables).
 from __future__ import annotations
 
 import atexit
+import itertools
 import ctypes
 import shutil
 from dataclasses import dataclass
@@ -21,6 +22,8 @@ from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2Ca
 from ..errors import FmuMissingError, SimulationError
 
 _EXTRACTED: Dict[Tuple[str, float], Tuple[str, object]] = {}
+#: Orders log messages across instances, so the newest one can be found.
+_LOG_SEQUENCE = itertools.count()
 
 
 def _cleanup_extracted() -> None:
@@ -82,6 +85,7 @@ class FmuInstance:
         self.name = instance_name
         self.model_description = md
         self.messages: List[str] = []
+        self.last_log_sequence = -1
         self.variables: Dict[str, VariableInfo] = {}
         index_to_name = {i + 1: v.name for i, v in enumerate(md.modelVariables)}
         deps: Dict[str, Optional[Tuple[str, ...]]] = {}
@@ -95,6 +99,7 @@ class FmuInstance:
 
         def log(env, instance, status, category, message):
             self.messages.append(message.decode("utf-8", "replace") if message else "")
+            self.last_log_sequence = next(_LOG_SEQUENCE)
 
         self._log_callback = fmi2CallbackLoggerTYPE(log)  # kept alive as long as the instance
         self._callbacks = fmi2CallbackFunctions()

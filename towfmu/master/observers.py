@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Dict, List, Sequence
+from typing import Dict, List, Optional, Sequence
 
 import numpy as np
 
@@ -16,8 +16,8 @@ class Observer:
     def stepped(self, k: int, t: float, sample_fn) -> None:
         pass
 
-    def finished(self, t: float, sample: Sequence[float]) -> None:
-        pass
+    def finished(self, t: float, sample: Optional[Sequence[float]]) -> None:
+        """sample is None when the run ended in a failed step (nothing consistent to record)."""
 
 
 class TimeSeriesRecorder(Observer):
@@ -41,7 +41,7 @@ class TimeSeriesRecorder(Observer):
             self.rows.append(sample_fn())
 
     def finished(self, t, sample):
-        if not self.times or self.times[-1] != t:
+        if sample is not None and (not self.times or self.times[-1] != t):
             self.times.append(t)
             self.rows.append(list(sample))
 

@@ -1,0 +1,172 @@
+"""Where a study's tasks run: in this process, in a local process pool, or on a Dask cluster.
+
+A study splits its work into *tasks* (chunks of points) whose boundaries depend only on the study
+(never on the executor), and every task is a pure function of its arguments; so the results are
+bit-for-bit the same whichever executor ran them. Each executor's :meth:`Executor.map` keeps the
+order of the tasks and shows a tqdm progress bar (on stderr, when it is a terminal).
+
+* :class:`InlineExecutor`: this process (``--workers 1``).
+* :class:`ProcessExecutor`: a local process pool (the default, ``--workers N``, default the number
+  of CPUs); a worker process keeps its models (a co-simulation worker: its loaded FMUs) for every
+  task it runs (:func:`towfmu.studies.parameters.get_model`).
+* :class:`DaskExecutor`: a ``dask.distributed`` cluster at ``--dask ADDRESS`` (``tcp://host:8786``),
+  or an existing ``distributed.Client``; towfmu must be importable on the workers.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import sys
+import threading
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from types import TracebackType
+from typing import Any, Optional, TextIO, TypeVar
+
+__all__ = ["DaskExecutor", "Executor", "InlineExecutor", "ProcessExecutor", "make_executor"]
+
+R = TypeVar("R")
+
+
+def _bar(total: int, desc: str, enabled: bool, stream: Optional[TextIO]) -> Any:
+    from tqdm import tqdm
+
+    out = stream if stream is not None else sys.stderr
+    tty = bool(getattr(out, "isatty", lambda: False)())
+    return tqdm(total=total, desc=desc, file=out, disable=not (enabled and tty), leave=False, unit="task",
+                mininterval=0.2)  # fmt: skip
+
+
+class Executor(ABC):
+    """Runs ``fn(*args)`` for each task's argument tuple; a context manager (closes its resources)."""
+
+    #: A short description for reports ("inline", "2 local processes", "dask tcp://...").
+    description = "executor"
+
+    def __init__(self, progress: bool = True, stream: Optional[TextIO] = None) -> None:
+        self.progress = progress
+        self.stream = stream
+
+    @abstractmethod
+    def map(self, fn: Callable[..., R], tasks: Sequence[tuple], desc: str = "tasks") -> list[R]:
+        """``[fn(*t) for t in tasks]``, in the tasks' order."""
+
+    def close(self) -> None:
+        """Release the executor's resources (processes, client)."""
+
+    def __enter__(self) -> Executor:
+        return self
+
+    def __exit__(self, exc_type: type[BaseException] | None, exc: BaseException | None,
+                 tb: TracebackType | None) -> None:  # fmt: skip
+        self.close()
+
+
+class InlineExecutor(Executor):
+    """Every task in this process, one after the other."""
+
+    description = "inline (this process)"
+
+    def map(self, fn: Callable[..., R], tasks: Sequence[tuple], desc: str = "tasks") -> list[R]:
+        out = []
+        with _bar(len(tasks), desc, self.progress, self.stream) as bar:
+            for t in tasks:
+                out.append(fn(*t))
+                bar.update(1)
+        return out
+
+
+def _mp_context() -> multiprocessing.context.BaseContext:
+    """fork where it is safe (POSIX, no other thread alive: fast start, no re-import), else spawn."""
+    if sys.platform != "win32" and "fork" in multiprocessing.get_all_start_methods():
+        if threading.active_count() == 1:
+            return multiprocessing.get_context("fork")
+        return multiprocessing.get_context("forkserver")
+    return multiprocessing.get_context("spawn")
+
+
+class ProcessExecutor(Executor):
+    """A local process pool of ``workers`` processes (default: the number of CPUs).
+
+    The pool starts at the first :meth:`map` with more than one task and lives until
+    :meth:`close`, so the workers keep their models between maps. One task (or one worker) runs
+    inline, with no pool at all.
+    """
+
+    def __init__(self, workers: Optional[int] = None, progress: bool = True, stream: Optional[TextIO] = None) -> None:
+        super().__init__(progress, stream)
+        self.workers = max(1, int(workers if workers is not None else (os.cpu_count() or 1)))
+        self._pool: Optional[ProcessPoolExecutor] = None
+        self.description = f"{self.workers} local process{'es' if self.workers > 1 else ''}"
+
+    def map(self, fn: Callable[..., R], tasks: Sequence[tuple], desc: str = "tasks") -> list[R]:
+        if self.workers == 1 or len(tasks) <= 1:
+            return InlineExecutor(self.progress, self.stream).map(fn, tasks, desc)
+        if self._pool is None:
+            self._pool = ProcessPoolExecutor(max_workers=self.workers, mp_context=_mp_context())
+        futures = {self._pool.submit(fn, *t): i for i, t in enumerate(tasks)}
+        out: list[Any] = [None] * len(tasks)
+        with _bar(len(tasks), desc, self.progress, self.stream) as bar:
+            try:
+                for fut in as_completed(futures):
+                    out[futures[fut]] = fut.result()
+                    bar.update(1)
+            except BaseException:
+                for fut in futures:
+                    fut.cancel()
+                raise
+        return out
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.shutdown(wait=True, cancel_futures=True)
+            self._pool = None
+
+
+class DaskExecutor(Executor):
+    """Tasks on a ``dask.distributed`` cluster: ``address`` ("tcp://host:8786") or a ``Client``."""
+
+    def __init__(self, address: Any, progress: bool = True, stream: Optional[TextIO] = None) -> None:
+        super().__init__(progress, stream)
+        from distributed import Client
+
+        if isinstance(address, Client):
+            self.client, self._own = address, False
+        else:
+            self.client, self._own = Client(address, set_as_default=False), True
+        self.description = f"dask {self.client.scheduler.address}"
+
+    def map(self, fn: Callable[..., R], tasks: Sequence[tuple], desc: str = "tasks") -> list[R]:
+        from distributed import as_completed as dask_completed
+
+        if not tasks:
+            return []
+        futures = [self.client.submit(fn, *t, pure=False) for t in tasks]
+        index = {f.key: i for i, f in enumerate(futures)}
+        out: list[Any] = [None] * len(tasks)
+        with _bar(len(tasks), desc, self.progress, self.stream) as bar:
+            try:
+                for fut in dask_completed(futures):
+                    out[index[fut.key]] = fut.result()
+                    bar.update(1)
+            except BaseException:
+                self.client.cancel(futures)
+                raise
+        return out
+
+    def close(self) -> None:
+        if self._own:
+            self.client.close()
+
+
+def make_executor(workers: Optional[int] = None, dask: Any = None, progress: bool = True,
+                  stream: Optional[TextIO] = None) -> Executor:  # fmt: skip
+    """The executor the command-line options ask for: Dask if ``dask`` (an address or a Client) is
+    given, else a local pool of ``workers`` processes (1: inline)."""
+    if dask is not None:
+        return DaskExecutor(dask, progress, stream)
+    if workers == 1:
+        return InlineExecutor(progress, stream)
+    return ProcessExecutor(workers, progress, stream)

@@ -1,0 +1,523 @@
+"""Study specs: JSON files that say what to sweep or which stability region to map, validated first.
+
+A **sweep** (``python -m towfmu.sweep``)::
+
+    {"study": "sweep", "name": "appendix_i", "description": "...",
+     "base": "../stable.json",                       # or an embedded scenario-like object, or omitted
+     "fixed": {"tension": 0.01, "tc": 2.0},          # parameters set on the base
+     "vary": {"parameter": "length", "start": 0.1, "stop": 2.0, "step": 0.01},
+     "series": {"tension": [0.005, 0.01]},           # optional: one curve per combination
+     "method": "analytic"}                           # or "cosim"
+
+A **region** (``python -m towfmu.region``)::
+
+    {"study": "region", "name": "appendix_l",
+     "fixed": {"xp1": 0.5, "xp2": 0.5},
+     "x": {"parameter": "length", "start": 0.1, "stop": 2.0, "step": 0.01},
+     "y": {"parameter": "tc", "start": 0.1, "stop": 2.0, "step": 0.01},   # scanned; crossings are in y
+     "family": {"tension": [0.005, 0.0075, 0.01]},  # optional: one curve per combination
+     "root": "exact",                               # or "grid" (the thesis' linear interpolation)
+     "solver": "auto",                              # "batched" | "brentq" (how "exact" refines)
+     "method": "analytic", "classical": true}
+
+Axes (``vary``, ``x``, ``y``) are ``{"parameter": NAME, ...}`` with exactly one of ``"values": [...]``
+(strictly increasing), ``"start"/"stop"/"step"`` (inclusive of ``stop`` when it is a whole number of
+steps away, like MATLAB's ``start:step:stop``) or ``"start"/"stop"/"num"``. ``series``/``family``
+map parameter names to a list of values or such a range object. Parameter names are those of
+:mod:`towfmu.studies.parameters` (``tension`` / ``T``, ``length`` / ``l``, ``tc`` / ``TC``, ``xp1``,
+``xp2``, ``leading.Yv``, ``trailing.Nr``, ...); each may appear once across ``fixed`` and the axes.
+
+``base`` is a scenario file (path relative to the spec file; its ``simulation`` and ``initial``
+blocks are ignored) or an object with any of the scenario keys ``ships``, ``towline``, ``controller``
+(and ``initial``, ``simulation``, ``description``), missing entries defaulting to SLICE towing
+Kaimalino with the attachments at 0.5 and a 0.4 rad rudder limit; tension, length and TC then come
+from ``fixed`` or the axes. Every violation is a :class:`~towfmu.errors.ScenarioError` naming the
+dotted field (``vary.step``, ``base.towline.length``, ``family.tension[2]``).
+"""
+
+from __future__ import annotations
+
+import copy
+import difflib
+import math
+import re
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from itertools import product
+from pathlib import Path
+from typing import Any, Optional, Union
+
+import numpy as np
+from numpy.typing import NDArray
+
+from towfmu.errors import ScenarioError
+from towfmu.scenario import Scenario, check_gains, parse_scenario, read_scenario_json
+from towfmu.studies.parameters import METHODS, AnalyticModel, Parameter, parameter
+
+__all__ = [
+    "MAX_EVALUATIONS",
+    "ROOTS",
+    "SOLVERS",
+    "Axis",
+    "RegionSpec",
+    "SweepSpec",
+    "load_spec",
+    "parse_axis_text",
+    "parse_spec",
+]
+
+#: Crossing methods: the exact root, or the thesis' linear interpolation on the grid (Appendix L).
+ROOTS = ("exact", "grid")
+#: How "exact" refines a bracket: auto (batched for analytic, brentq for cosim), batched, brentq.
+SOLVERS = ("auto", "batched", "brentq")
+#: Upper bound on the number of model evaluations of a scan (catches a mistyped step).
+MAX_EVALUATIONS = 20_000_000
+#: Decimals kept on range values (so that 0.1 + 7*0.01 prints as 0.17).
+RANGE_DECIMALS = 12
+
+_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
+_AXIS_KEYS = ("parameter", "values", "start", "stop", "step", "num")
+_COMMON_KEYS = ("study", "name", "description", "base", "fixed", "method")
+_SWEEP_KEYS = (*_COMMON_KEYS, "vary", "series")
+_REGION_KEYS = (*_COMMON_KEYS, "x", "y", "family", "root", "solver", "classical")
+_BASE_KEYS = ("name", "description", "ships", "towline", "controller", "initial", "simulation")
+_DEFAULT_SHIPS = {"leading": "SLICE", "trailing": "Kaimalino"}
+_DEFAULT_SIMULATION = {"stop_time": 0.0, "step_size": 0.01}
+
+
+@dataclass(frozen=True)
+class Axis:
+    """A parameter and its values (1-D float array)."""
+
+    parameter: Parameter
+    values: NDArray[np.float64] = field(repr=False)
+    where: str = ""
+
+    @property
+    def name(self) -> str:
+        """The canonical parameter name."""
+        return self.parameter.name
+
+    def __len__(self) -> int:
+        return int(self.values.size)
+
+
+@dataclass(frozen=True)
+class _SpecBase:
+    name: str
+    description: str
+    base: Scenario
+    fixed: dict[str, float]
+    method: str
+    origin: str
+    source: dict
+
+
+@dataclass(frozen=True)
+class SweepSpec(_SpecBase):
+    """A validated sweep: the degree of stability against ``vary`` for every combination of ``series``."""
+
+    vary: Axis = None  # type: ignore[assignment]
+    series: tuple[Axis, ...] = ()
+
+    kind = "sweep"
+
+    def combinations(self) -> list[dict[str, float]]:
+        """The series combinations (name -> value), in order; one empty dict without series."""
+        return _combinations(self.series)
+
+
+@dataclass(frozen=True)
+class RegionSpec(_SpecBase):
+    """A validated region: the crossings of the degree of stability in ``y`` at each ``x`` for every
+    combination of ``family``; ``root`` "exact" or "grid"; ``solver``; ``classical``: compare with the
+    classical criteria."""
+
+    x: Axis = None  # type: ignore[assignment]
+    y: Axis = None  # type: ignore[assignment]
+    family: tuple[Axis, ...] = ()
+    root: str = "exact"
+    solver: str = "auto"
+    classical: bool = True
+
+    kind = "region"
+
+    def combinations(self) -> list[dict[str, float]]:
+        """The family combinations (name -> value), in order; one empty dict without a family."""
+        return _combinations(self.family)
+
+
+Spec = Union[SweepSpec, RegionSpec]
+
+
+def _combinations(axes: Sequence[Axis]) -> list[dict[str, float]]:
+    if not axes:
+        return [{}]
+    return [dict(zip((a.name for a in axes), (float(v) for v in combo)))
+            for combo in product(*(a.values for a in axes))]  # fmt: skip
+
+
+# --------------------------------------------------------------------------- helpers
+
+
+def _type_name(value: Any) -> str:
+    if value is None:
+        return "null"
+    if isinstance(value, bool):
+        return "a boolean"
+    if isinstance(value, (int, float)):
+        return "a number"
+    if isinstance(value, str):
+        return "a string"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, Mapping):
+        return "an object"
+    return type(value).__name__
+
+
+def _check_object(value: Any, path: str, allowed: Sequence[str]) -> Mapping[str, Any]:
+    if not isinstance(value, Mapping):
+        raise ScenarioError(path or "spec", f"expected an object, got {_type_name(value)}")
+    for key in getattr(value, "duplicates", ()):
+        raise ScenarioError(f"{path}.{key}" if path else key, "given more than once")
+    for key in value:
+        if key not in allowed:
+            close = difflib.get_close_matches(str(key), list(allowed), n=1, cutoff=0.6)
+            hint = f"did you mean {close[0]!r}?" if close else f"expected one of {', '.join(allowed)}"
+            raise ScenarioError(f"{path}.{key}" if path else str(key), f"unknown key; {hint}")
+    return value
+
+
+def _number(value: Any, path: str) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise ScenarioError(path, f"expected a number, got {_type_name(value)}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ScenarioError(path, f"must be finite, got {x}")
+    return x
+
+
+def _choice(obj: Mapping[str, Any], key: str, choices: Sequence[str], default: str) -> str:
+    value = obj.get(key, default)
+    if not isinstance(value, str):
+        raise ScenarioError(key, f"expected a string, got {_type_name(value)}")
+    if value not in choices:
+        raise ScenarioError(key, f"unknown {key} {value!r}; known: {', '.join(choices)}")
+    return value
+
+
+def _range(start: float, stop: float, step: float, path: str) -> NDArray[np.float64]:
+    if step <= 0.0:
+        raise ScenarioError(f"{path}.step", f"must be > 0, got {step:g}")
+    if stop < start:
+        raise ScenarioError(f"{path}.stop", f"must be >= start ({start:g}), got {stop:g}")
+    count = (stop - start) / step
+    if count + 1 > MAX_EVALUATIONS:
+        raise ScenarioError(f"{path}.step", f"{step:g} gives {count:.3g} values; at most {MAX_EVALUATIONS:.0e}")
+    n = int(math.floor(count + 1e-9)) + 1
+    return np.round(start + step * np.arange(n), RANGE_DECIMALS)
+
+
+def _values(value: Any, path: str, *, increasing: bool) -> NDArray[np.float64]:
+    """A list of numbers or a range object {start, stop, step|num} -> 1-D array."""
+    if isinstance(value, Mapping):
+        obj = _check_object(value, path, ("start", "stop", "step", "num"))
+        return _range_object(obj, path)
+    if not isinstance(value, list):
+        raise ScenarioError(path, f"expected a list of numbers or {{start, stop, step}}, got {_type_name(value)}")
+    if not value:
+        raise ScenarioError(path, "empty: give at least one value")
+    arr = np.array([_number(v, f"{path}[{i}]") for i, v in enumerate(value)])
+    if increasing and np.any(np.diff(arr) <= 0.0):
+        i = int(np.nonzero(np.diff(arr) <= 0.0)[0][0]) + 1
+        raise ScenarioError(f"{path}[{i}]", f"values must be strictly increasing ({arr[i - 1]:g} then {arr[i]:g})")
+    if not increasing and np.unique(arr).size != arr.size:
+        raise ScenarioError(path, "values must be distinct")
+    return arr
+
+
+def _range_object(obj: Mapping[str, Any], path: str) -> NDArray[np.float64]:
+    for key in ("start", "stop"):
+        if key not in obj:
+            raise ScenarioError(f"{path}.{key}", "missing")
+    start, stop = _number(obj["start"], f"{path}.start"), _number(obj["stop"], f"{path}.stop")
+    if ("step" in obj) == ("num" in obj):
+        raise ScenarioError(path, "give exactly one of step and num with start and stop")
+    if "step" in obj:
+        return _range(start, stop, _number(obj["step"], f"{path}.step"), path)
+    num = obj["num"]
+    if isinstance(num, bool) or not isinstance(num, int):
+        raise ScenarioError(f"{path}.num", f"expected a whole number, got {_type_name(num)} {num!r}")
+    if num < 1 or (num == 1 and stop != start):
+        raise ScenarioError(f"{path}.num", f"must be >= 2 (or 1 with start == stop), got {num}")
+    if stop < start:
+        raise ScenarioError(f"{path}.stop", f"must be >= start ({start:g}), got {stop:g}")
+    if num > MAX_EVALUATIONS:
+        raise ScenarioError(f"{path}.num", f"at most {MAX_EVALUATIONS:.0e}")
+    return np.round(np.linspace(start, stop, num), RANGE_DECIMALS)
+
+
+def _axis(value: Any, path: str, *, min_values: int = 1) -> Axis:
+    obj = _check_object(value, path, _AXIS_KEYS)
+    if "parameter" not in obj:
+        raise ScenarioError(f"{path}.parameter", "missing")
+    p = parameter(obj["parameter"], f"{path}.parameter")
+    if "values" in obj:
+        extra = [k for k in ("start", "stop", "step", "num") if k in obj]
+        if extra:
+            raise ScenarioError(f"{path}.{extra[0]}", "give either values or start/stop/step, not both")
+        values = _values(obj["values"], f"{path}.values", increasing=True)
+    elif "start" in obj or "stop" in obj or "step" in obj or "num" in obj:
+        values = _range_object(obj, path)
+    else:
+        raise ScenarioError(path, "missing values (give values, or start/stop with step or num)")
+    if values.size < min_values:
+        raise ScenarioError(path, f"needs at least {min_values} values to bracket a crossing, got {values.size}")
+    where = f"{path}.values" if "values" in obj else path
+    return Axis(p, p.check(values, where), where)
+
+
+def _family(value: Any, path: str) -> tuple[Axis, ...]:
+    obj = _check_object(value, path, list(value) if isinstance(value, Mapping) else ())
+    if not obj:
+        raise ScenarioError(path, "empty: name at least one parameter, or leave the key out")
+    axes = []
+    for key, v in obj.items():
+        p = parameter(key, f"{path}.{key}")
+        where = f"{path}.{key}"
+        axes.append(Axis(p, p.check(_values(v, where, increasing=False), where), where))
+    return tuple(axes)
+
+
+def _fixed(value: Any) -> dict[str, float]:
+    obj = _check_object(value, "fixed", list(value) if isinstance(value, Mapping) else ())
+    out: dict[str, float] = {}
+    for key, v in obj.items():
+        p = parameter(key, f"fixed.{key}")
+        if p.name in out:
+            raise ScenarioError(f"fixed.{key}", f"{p.name} is given twice (as an alias)")
+        out[p.name] = float(p.check(_number(v, f"fixed.{key}"), f"fixed.{key}"))
+    return out
+
+
+# --------------------------------------------------------------------------- base scenario
+
+
+def _base_dict(value: Any, base_dir: Optional[Path]) -> tuple[dict, str]:
+    """The base as a scenario-like dict and where it came from (for error messages)."""
+    if value is None:
+        return {}, "base"
+    if isinstance(value, str):
+        path = Path(value)
+        if not path.is_absolute() and base_dir is not None:
+            path = base_dir / path
+        try:
+            data = read_scenario_json(path)
+        except ScenarioError as exc:
+            raise ScenarioError("base", f"{exc.reason} ({path})") from None
+        if not isinstance(data, Mapping):
+            raise ScenarioError("base", f"{path} is not a scenario (expected an object)")
+        return copy.deepcopy(dict(data)), f"base ({path})"
+    obj = _check_object(value, "base", _BASE_KEYS)
+    return copy.deepcopy(dict(obj)), "base"
+
+
+def _set_parameter(d: dict, name: str, value: float) -> None:
+    """Write a canonical parameter into a scenario-like dict."""
+    p = parameter(name)
+    if p.ship is not None:
+        ships = d.setdefault("ships", dict(_DEFAULT_SHIPS))
+        ship = ships.get(p.ship, _DEFAULT_SHIPS[p.ship])
+        ship = {"base": ship} if isinstance(ship, str) else dict(ship)
+        ship[p.coefficient] = value
+        ships[p.ship] = ship
+    elif name == "tc":
+        ctrl = d.setdefault("controller", {})
+        if isinstance(ctrl, dict):
+            ctrl.pop("gains", None)
+            ctrl["time_constant"] = value
+    else:
+        key = {"tension": "tension", "length": "length", "xp1": "attachment_leading", "xp2": "attachment_trailing"}
+        line = d.setdefault("towline", {})
+        if isinstance(line, dict):
+            line[key[name]] = value
+
+
+def _has_parameter(d: dict, name: str) -> bool:
+    if name == "tc":
+        ctrl = d.get("controller")
+        return isinstance(ctrl, Mapping) and ("time_constant" in ctrl or "gains" in ctrl)
+    if name in ("tension", "length"):
+        line = d.get("towline")
+        return isinstance(line, Mapping) and name in line
+    return True  # attachments and ship coefficients have defaults
+
+
+def _build_base(spec_name: str, value: Any, base_dir: Optional[Path], fixed: Mapping[str, float],
+                axes: Sequence[Axis]) -> Scenario:  # fmt: skip
+    d, where = _base_dict(value, base_dir)
+    d["name"] = spec_name
+    d.setdefault("ships", dict(_DEFAULT_SHIPS))
+    d.setdefault("simulation", dict(_DEFAULT_SIMULATION))
+    for key in ("towline", "controller"):
+        d.setdefault(key, {})
+    # Validate the base's own sections as they are before filling them in (better messages).
+    for key in ("ships", "towline", "controller"):
+        if not isinstance(d[key], Mapping):
+            raise ScenarioError(f"base.{key}", f"expected an object, got {_type_name(d[key])}")
+        d[key] = dict(d[key])
+    for name, v in fixed.items():
+        _set_parameter(d, name, v)
+    for axis in axes:
+        if not _has_parameter(d, axis.name):
+            _set_parameter(d, axis.name, float(axis.values[0]))
+    for name, key in (("tension", "towline"), ("length", "towline"), ("tc", "controller")):
+        if not _has_parameter(d, name):
+            raise ScenarioError(f"fixed.{name}", f"missing: the {where} gives no {name}; set it in fixed or vary it")
+    try:
+        scenario = parse_scenario(d, origin="<study base>")
+        check_gains(scenario)
+    except ScenarioError as exc:
+        suffix = where[len("base") :]
+        raise ScenarioError(f"base.{exc.field}", f"{exc.reason}{suffix}") from None
+    return scenario
+
+
+def _dry_run(base: Scenario, axes: Sequence[Axis]) -> None:
+    """Evaluate the closed form along each axis (others at base): catches, before anything runs, a
+    singular added-mass matrix or a rudder that cannot steer at some value."""
+    model = AnalyticModel(base)
+    for axis in axes:
+        try:
+            model.matrices({axis.name: axis.values})
+        except ValueError as exc:
+            reason = getattr(exc, "reason", str(exc))
+            raise ScenarioError(axis.where or axis.name, f"the linear model fails for these {axis.name} values: "
+                                f"{reason}") from None  # fmt: skip
+
+
+# --------------------------------------------------------------------------- parse
+
+
+def _unique(entries: Sequence[tuple[str, str]]) -> None:
+    seen: dict[str, str] = {}
+    for name, where in entries:
+        if name in seen:
+            raise ScenarioError(where, f"{name} is already given in {seen[name]}")
+        seen[name] = where
+
+
+def parse_spec(data: Any, origin: str = "<dict>", kind: Optional[str] = None,
+               base_dir: Optional[Path] = None) -> Spec:  # fmt: skip
+    """Validate a study spec (JSON-like dict); ``kind`` "sweep"/"region" if the caller needs one.
+
+    ``origin``: a file path (its stem is the default name) or ``"<dict>"``; ``base_dir``: where a
+    base scenario path is relative to. Raises :class:`ScenarioError`.
+    """
+    if not isinstance(data, Mapping):
+        raise ScenarioError("spec", f"expected an object, got {_type_name(data)}")
+    study = data.get("study", kind)
+    if study is None:
+        study = "region" if "y" in data else "sweep"
+    if study not in ("sweep", "region"):
+        raise ScenarioError("study", f"expected 'sweep' or 'region', got {study!r}")
+    if kind is not None and study != kind:
+        raise ScenarioError("study", f"this is a {study} spec; run it with python -m towfmu.{study}")
+    obj = _check_object(data, "", _SWEEP_KEYS if study == "sweep" else _REGION_KEYS)
+
+    if "name" in obj:
+        name = obj["name"]
+        if not isinstance(name, str) or not _NAME_RE.match(name):
+            raise ScenarioError("name", f"{name!r} must be letters, digits, '.', '_' or '-' (it names the output)")
+    elif not origin.startswith("<"):
+        name = Path(origin).stem
+    else:
+        name = study
+    description = obj.get("description", "")
+    if not isinstance(description, str):
+        raise ScenarioError("description", f"expected a string, got {_type_name(description)}")
+    method = _choice(obj, "method", METHODS, "analytic")
+    fixed = _fixed(obj.get("fixed", {}))
+
+    if study == "sweep":
+        if "vary" not in obj:
+            raise ScenarioError("vary", "missing")
+        vary = _axis(obj["vary"], "vary")
+        series = _family(obj["series"], "series") if "series" in obj else ()
+        _unique([(n, f"fixed.{n}") for n in fixed] + [(vary.name, "vary")] + [(a.name, f"series.{a.name}")
+                                                                               for a in series])  # fmt: skip
+        axes: tuple[Axis, ...] = (vary, *series)
+        n_eval = len(vary) * int(np.prod([len(a) for a in series] or [1]))
+    else:
+        for key in ("x", "y"):
+            if key not in obj:
+                raise ScenarioError(key, "missing")
+        x = _axis(obj["x"], "x")
+        y = _axis(obj["y"], "y", min_values=2)
+        family = _family(obj["family"], "family") if "family" in obj else ()
+        _unique([(n, f"fixed.{n}") for n in fixed] + [(x.name, "x"), (y.name, "y")]
+                + [(a.name, f"family.{a.name}") for a in family])  # fmt: skip
+        axes = (x, y, *family)
+        n_eval = len(x) * len(y) * int(np.prod([len(a) for a in family] or [1]))
+        root = _choice(obj, "root", ROOTS, "exact")
+        solver = _choice(obj, "solver", SOLVERS, "auto")
+        classical = obj.get("classical", True)
+        if not isinstance(classical, bool):
+            raise ScenarioError("classical", f"expected true or false, got {_type_name(classical)}")
+    if n_eval > MAX_EVALUATIONS:
+        raise ScenarioError(study if study == "sweep" else "y", f"{n_eval:.3g} evaluations; at most "
+                            f"{MAX_EVALUATIONS:.0e} (coarsen a range)")  # fmt: skip
+
+    base = _build_base(name, obj.get("base"), base_dir, fixed, axes)
+    _dry_run(base, axes)
+    common = dict(name=name, description=description, base=base, fixed=fixed, method=method, origin=origin,
+                  source=_normalised(obj, name, study, method))  # fmt: skip
+    if study == "sweep":
+        return SweepSpec(**common, vary=vary, series=series)
+    return RegionSpec(**common, x=x, y=y, family=family, root=root, solver=solver, classical=classical)
+
+
+def _normalised(obj: Mapping[str, Any], name: str, study: str, method: str) -> dict:
+    out = {k: copy.deepcopy(v) for k, v in obj.items()}
+    out.update(study=study, name=name, method=method)
+    return out
+
+
+def load_spec(path: Union[str, Path], kind: Optional[str] = None) -> Spec:
+    """Read and validate a spec file (``kind``: require "sweep" or "region"); raises ScenarioError."""
+    p = Path(path)
+    data = read_scenario_json(p)
+    return parse_spec(data, origin=str(p), kind=kind, base_dir=p.parent)
+
+
+def parse_axis_text(text: str, field: str, default_step: Optional[float] = None) -> NDArray[np.float64]:
+    """Command-line values: ``start:stop:step``, ``start:stop`` (with ``default_step``) or ``a,b,c``."""
+    t = text.strip()
+    try:
+        return _parse_axis_text(t, text, field, default_step)
+    except ScenarioError as exc:
+        if exc.field == field:
+            raise
+        raise ScenarioError(field, f"{exc.field.rsplit('.', 1)[-1]} {exc.reason}") from None
+
+
+def _parse_axis_text(t: str, text: str, field: str, default_step: Optional[float]) -> NDArray[np.float64]:
+    try:
+        if ":" in t:
+            parts = [float(s) for s in t.split(":")]
+            if len(parts) == 2 and default_step is not None:
+                parts.append(default_step)
+            if len(parts) != 3:
+                raise ScenarioError(field, f"expected start:stop:step, got {text!r}")
+            if not all(math.isfinite(v) for v in parts):
+                raise ScenarioError(field, f"must be finite, got {text!r}")
+            return _range(parts[0], parts[1], parts[2], field)
+        values = [float(s) for s in t.split(",") if s.strip()]
+    except ValueError:
+        raise ScenarioError(field, f"not a number or start:stop:step: {text!r}") from None
+    if not values:
+        raise ScenarioError(field, "empty")
+    if not all(math.isfinite(v) for v in values):
+        raise ScenarioError(field, f"must be finite, got {text!r}")
+    return np.array(values)
