@@ -248,7 +248,9 @@ def test_towline_angle_at_known_geometries(fmu_dir, geometry, gamma):
         inst.close()
 
 
-@pytest.mark.parametrize("y2,expected", [(1.2, math.pi / 2), (3.0, math.pi / 2), (-1.2, -math.pi / 2), (-5.0, -math.pi / 2)])
+@pytest.mark.parametrize(
+    "y2,expected", [(1.2, math.pi / 2), (3.0, math.pi / 2), (-1.2, -math.pi / 2), (-5.0, -math.pi / 2)]
+)
 def test_towline_past_90_degrees(fmu_dir, y2, expected):
     inst = towline(fmu_dir, 1.2, 0.5, 0.5)
     try:

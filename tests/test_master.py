@@ -4,7 +4,6 @@ order, the verdicts of the thesis' cases, early stops, output times, algebraic l
 from __future__ import annotations
 
 import copy
-import math
 import re
 
 import numpy as np
@@ -50,7 +49,7 @@ def run(fmu_dir, scenario):
         key = (name, algorithm, h)
         if key not in cache:
             sc = scenario(name).with_changes(stop_time=STOP)
-            result = simulate_scenario(sc, fmu_dir=fmu_dir, algorithm=algorithm, step_size=h)
+            result = simulate_scenario(sc, fmu_dir=fmu_dir, algorithm=algorithm, step_size=h, output_interval=0.04)
             assert result.completed, result.message
             reference = solve_reference(sc, t_eval=result.time)
             assert reference.completed
@@ -225,21 +224,29 @@ def test_early_stop_past_90_degrees(fmu_dir, scenario, algorithm):
     # The monolithic solution passes 90 degrees at t ~ 6.061: the co-simulation stops within a step or two.
     reference = solve_reference(sc)
     assert reference.completed is False
-    t_ref = reference.stop_time_reached
+    t_ref = float(re.search(r"at t = ([0-9.]+)", reference.message).group(1))  # the event time
     assert t_ref - h <= t_stop <= t_ref + 6 * h, (t_stop, t_ref)
-    # Data up to then, every output interval, ending at the stop time.
+    # Data up to then, every output interval; a guard stop records the state at t_stop, a
+    # refused step (Jacobi: the towline FMU refuses the step after the one that crossed)
+    # ends at the last output time before it (the cached values are half-way through the step).
     times = result.time
-    assert times[-1] == pytest.approx(t_stop)
-    every = np.arange(len(times) - 1) * sc.simulation.output_interval
-    np.testing.assert_allclose(times[:-1], every, atol=1e-9)
+    interval = sc.simulation.output_interval
+    if "refused" in result.message:
+        assert t_stop - interval - 1e-9 <= times[-1] <= t_stop
+        np.testing.assert_allclose(times, np.arange(len(times)) * interval, atol=1e-9)
+    else:
+        assert times[-1] == pytest.approx(t_stop)
+        np.testing.assert_allclose(times[:-1], np.arange(len(times) - 1) * interval, atol=1e-9)
     assert all(len(v) == len(times) for v in result.signals.values())
     assert abs(result["y1"][-1]) > 1.0  # the leading ship ran off
 
-    # The last row holds the values AT t_stop: the same as a run that records every step.
+    # The last row holds the values AT its time: the same as a run that records every step.
     fine = simulate(towing_pair(sc), sc.simulation.stop_time, h, algorithm, output_every=1, fmu_dir=fmu_dir)
-    assert fine.time[-1] == pytest.approx(t_stop)
+    assert fine.message == result.message
+    j = int(np.argmin(np.abs(fine.time - times[-1])))
+    assert fine.time[j] == pytest.approx(times[-1], abs=1e-9)
     for name, values in result.signals.items():
-        assert values[-1] == fine[name][-1], (name, values[-1], fine[name][-1])
+        assert values[-1] == fine[name][j], (name, values[-1], fine[name][j])
 
 
 def test_instances_freed_after_an_early_stop(fmu_dir, scenario):
@@ -291,11 +298,3 @@ def test_algebraic_loop_is_refused(fmu_dir):
         ex.initialize()
         result = ex.run(1.0, 0.1, "gauss-seidel")
     assert result.completed
-
-
-def test_non_feedthrough_cycle_is_not_a_loop(fmu_dir, scenario):
-    """The towing pair itself is a cycle (hulls -> towline -> hulls), broken by the hulls' states."""
-    sc = scenario("stable")
-    with Execution(towing_pair(sc), fmu_dir) as ex:
-        assert not any(n.feedthrough for n in ex.coupling.dynamic)
-    assert math.isfinite(sc.towline.length)

@@ -97,6 +97,13 @@ def _complete_model_description(xml_bytes: bytes, spec: FmuSpec) -> bytes:
         real = sv.find("Real")
         if real is not None and name in specs:
             real.set("unit", specs[name].unit)
+        if sv.get("causality") == "output" and sv.get("initial") == "exact":
+            # pythonfmu declares these (the states, the towline's tension) initial="exact"
+            # with start 0, but their initial values are computed from parameters (y_start,
+            # tension_parameter, ...): they are "calculated" and have no start value.
+            sv.set("initial", "calculated")
+            for typed in sv:
+                typed.attrib.pop("start", None)
 
     units = ET.Element("UnitDefinitions")
     for unit in UNIT_DEFINITIONS:
@@ -118,12 +125,16 @@ def _complete_model_description(xml_bytes: bytes, spec: FmuSpec) -> bytes:
         for v in outputs:
             deps = " ".join(str(index[d]) for d in v.depends_on)
             ET.SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": deps})
-        calculated = [v for v in outputs if v.depends_on]
-        if calculated:
-            node = ET.SubElement(structure, "InitialUnknowns")
-            for v in calculated:
-                deps = " ".join(str(index[d]) for d in v.depends_on)
-                ET.SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": deps})
+        # Every output is calculated during initialisation, from inputs and parameters; with no
+        # dependencies attribute an initial unknown depends on all of them (FMI 2.0, 3.4.8).
+        node = ET.SubElement(structure, "InitialUnknowns")
+        for v in outputs:
+            ET.SubElement(node, "Unknown", {"index": str(index[v.name])})
+    for el in root.iter():  # drop pythonfmu's whitespace so that the pretty print has no blank lines
+        if el.text is not None and not el.text.strip():
+            el.text = None
+        if el.tail is not None and not el.tail.strip():
+            el.tail = None
     text = ET.tostring(root, encoding="unicode")
     return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
 

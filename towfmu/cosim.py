@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Callable, Optional
 
+from .errors import ScenarioError
 from .master import SimulationResult, simulate
 from .scenario import Scenario
 from .system import towing_pair
@@ -16,18 +18,17 @@ def simulate_scenario(
     algorithm: Optional[str] = None,
     progress: Optional[Callable[[float, float], None]] = None,
     step_size: Optional[float] = None,
+    output_interval: Optional[float] = None,
 ) -> SimulationResult:
-    """Co-simulate a scenario with its master algorithm (or `algorithm`) and step
-    (or `step_size`); outputs every scenario.simulation.output_interval."""
+    """Co-simulate a scenario with its master algorithm (or `algorithm`), its step (or
+    `step_size`) and its output interval (or `output_interval`), which must be a whole
+    number of steps."""
     sim = scenario.simulation
     h = step_size or sim.step_size
-    every = max(1, int(round(sim.output_interval / h)))
+    interval = output_interval or sim.output_interval
+    every = int(round(interval / h))
+    if every < 1 or not math.isclose(every * h, interval, rel_tol=1e-9):
+        raise ScenarioError("simulation.output_interval", f"{interval:g} is not a whole number of steps {h:g}")
     return simulate(
-        towing_pair(scenario),
-        sim.stop_time,
-        h,
-        algorithm or sim.master,
-        every,
-        fmu_dir=fmu_dir,
-        progress=progress,
+        towing_pair(scenario), sim.stop_time, h, algorithm or sim.master, every, fmu_dir=fmu_dir, progress=progress
     )

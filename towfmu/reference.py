@@ -110,7 +110,7 @@ def solve_reference(
     alg = np.array([ode.algebraic(x[:, j]) for j in range(x.shape[1])]).reshape(-1, 3)
     signals["gamma"], signals["delta"] = alg[:, 1].copy(), alg[:, 2].copy()
     completed = sol.status == 0
-    stop = float(sol.t[-1]) if len(sol.t) else 0.0
+    stop = float(sol.t_events[0][0]) if sol.status == 1 else float(sol.t[-1]) if len(sol.t) else 0.0
     message = (
         "completed"
         if completed

@@ -33,9 +33,12 @@ R = TypeVar("R")
 def _bar(total: int, desc: str, enabled: bool, stream: Optional[TextIO]) -> Any:
     from tqdm import tqdm
 
+    class _Bar(tqdm):  # no monitor thread: a live thread would make forking the pool unsafe
+        monitor_interval = 0
+
     out = stream if stream is not None else sys.stderr
     tty = bool(getattr(out, "isatty", lambda: False)())
-    return tqdm(total=total, desc=desc, file=out, disable=not (enabled and tty), leave=False, unit="task",
+    return _Bar(total=total, desc=desc, file=out, disable=not (enabled and tty), leave=False, unit="task",
                 mininterval=0.2)  # fmt: skip
 
 
@@ -81,7 +84,8 @@ class InlineExecutor(Executor):
 def _mp_context() -> multiprocessing.context.BaseContext:
     """fork where it is safe (POSIX, no other thread alive: fast start, no re-import), else spawn."""
     if sys.platform != "win32" and "fork" in multiprocessing.get_all_start_methods():
-        if threading.active_count() == 1:
+        others = [t for t in threading.enumerate() if t is not threading.main_thread()]
+        if not [t for t in others if type(t).__name__ != "TMonitor"]:  # tqdm's monitor only sleeps
             return multiprocessing.get_context("fork")
         return multiprocessing.get_context("forkserver")
     return multiprocessing.get_context("spawn")
