@@ -2,7 +2,9 @@
 
     python build_fmus.py [--out DIR] [--force] [NAME ...]
 
-FMUs whose sources did not change are skipped.
+FMUs whose sources did not change are skipped. Then each bundled scenario
+(scenarios/*.json) is written as an SSP package <scenario>.ssp beside the FMUs
+(towfmu.ssp), unless the file already holds exactly that package.
 """
 
 from __future__ import annotations
@@ -11,6 +13,8 @@ import argparse
 import sys
 import time
 from pathlib import Path
+
+SCENARIOS_DIR = Path(__file__).resolve().parent / "scenarios"
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -37,11 +41,34 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     for o in outcomes:
         print(f"{'built  ' if o.built else 'skipped'} {o.identifier:<13} {o.path}{'' if o.built else '  (up to date)'}")
+    packages, status = _write_packages(Path(args.out or default_fmu_dir()), FMUS)
     print(
         f"{sum(o.built for o in outcomes)} built, {sum(not o.built for o in outcomes)} up to date, "
+        f"{sum(p.written for p in packages)} .ssp written, {sum(not p.written for p in packages)} unchanged, "
         f"in {time.perf_counter() - t0:.1f} s"
     )
-    return 0
+    return status
+
+
+def _write_packages(fmu_dir: Path, fmus) -> tuple[list, int]:
+    """Write <fmu_dir>/<scenario>.ssp for the bundled scenarios; (outcomes, exit status)."""
+    from towfmu.errors import TowfmuError
+    from towfmu.ssp import write_scenario_packages
+
+    missing = [name for name in fmus if not (fmu_dir / f"{name}.fmu").exists()]
+    if missing:
+        print(f"note: no .ssp packages written: {', '.join(missing)} not built in {fmu_dir}")
+        return [], 0
+    try:
+        packages = write_scenario_packages(sorted(SCENARIOS_DIR.glob("*.json")), fmu_dir, fmu_dir)
+    except TowfmuError as exc:
+        print(f"error: writing the scenarios' .ssp packages: {exc}", file=sys.stderr)
+        return [], 1
+    for p in packages:
+        print(
+            f"{'wrote  ' if p.written else 'skipped'} {p.path.name:<13} {p.path}{'' if p.written else '  (unchanged)'}"
+        )
+    return packages, 0
 
 
 if __name__ == "__main__":

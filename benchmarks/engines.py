@@ -62,16 +62,31 @@ def _one_run(variant: str, ssp: Path, stop_time: float, step_size: float, every:
 
 
 def worker(args: argparse.Namespace) -> int:
-    runs = [_one_run(args.worker, Path(args.ssp), args.stop_time, args.step_size, args.every) for _ in range(args.repeat)]
+    runs = [
+        _one_run(args.worker, Path(args.ssp), args.stop_time, args.step_size, args.every) for _ in range(args.repeat)
+    ]
     print(json.dumps({"variant": args.worker, "runs": runs}))
     return 0
 
 
 # -- driver -----------------------------------------------------------------------------------------
 def _spawn(variant: str, pinned: bool, ssp: Path, args: argparse.Namespace) -> Dict[str, object]:
-    cmd = [sys.executable, str(Path(__file__).resolve()), "--worker", variant, "--ssp", str(ssp),
-           "--stop-time", repr(args.stop_time), "--step-size", repr(args.step_size), "--every", str(args.every),
-           "--repeat", str(args.repeat)]
+    cmd = [
+        sys.executable,
+        str(Path(__file__).resolve()),
+        "--worker",
+        variant,
+        "--ssp",
+        str(ssp),
+        "--stop-time",
+        repr(args.stop_time),
+        "--step-size",
+        repr(args.step_size),
+        "--every",
+        str(args.every),
+        "--repeat",
+        str(args.repeat),
+    ]
     if pinned:
         cmd = ["taskset", "-c", "0", *cmd]
     proc = subprocess.run(cmd, capture_output=True, text=True, cwd=REPO)
@@ -114,9 +129,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         ssp = tmp / f"{scenario.name}.ssp"
         ssp.write_bytes(scenario_ssp_bytes(scenario))
-        print(f"{scenario.name}: {args.stop_time:g} time units, step {args.step_size:g} ({n_steps} steps), "
-              f"output every {args.every} steps, median of {args.repeat}; {os.cpu_count()} CPUs, "
-              f"Python {platform.python_version()}")
+        print(
+            f"{scenario.name}: {args.stop_time:g} time units, step {args.step_size:g} ({n_steps} steps), "
+            f"output every {args.every} steps, median of {args.repeat}; {os.cpu_count()} CPUs, "
+            f"Python {platform.python_version()}"
+        )
         results: Dict[tuple, Dict[str, object]] = {}
         t_all = time.perf_counter()
         for variant in args.variants:

@@ -145,7 +145,9 @@ def _connectors(system: SystemDescription, variables: Mapping[str, Dict[str, _Va
 def _type_element(parent: ET.Element, prefix: str, var: _Variable, value: Optional[float] = None) -> ET.Element:
     attrs = {}
     if value is not None:
-        attrs["value"] = _num(value) if var.type == "Real" else str(value).lower() if var.type == "Boolean" else str(value)
+        attrs["value"] = (
+            _num(value) if var.type == "Real" else str(value).lower() if var.type == "Boolean" else str(value)
+        )
     if var.unit and var.type == "Real":
         attrs["unit"] = var.unit
     return ET.SubElement(parent, _q(f"{prefix}:{var.type}"), attrs)
@@ -194,9 +196,14 @@ def _ssd(
     step_size: Optional[float],
     description: str,
 ) -> bytes:
-    root = ET.Element(_q("ssd:SystemStructureDescription"), {
-        "version": "1.0", "name": system.name, "generationTool": f"towfmu {__version__}",
-    })
+    root = ET.Element(
+        _q("ssd:SystemStructureDescription"),
+        {
+            "version": "1.0",
+            "name": system.name,
+            "generationTool": f"towfmu {__version__}",
+        },
+    )
     sys_attrs = {"name": system.name}
     if description:
         sys_attrs["description"] = description
@@ -204,9 +211,15 @@ def _ssd(
     elements = ET.SubElement(sys_el, _q("ssd:Elements"))
     units: List[str] = []
     for name, comp in system.components.items():
-        c_el = ET.SubElement(elements, _q("ssd:Component"), {
-            "name": name, "type": FMU_MIME, "source": f"resources/{comp.fmu}.fmu",
-        })
+        c_el = ET.SubElement(
+            elements,
+            _q("ssd:Component"),
+            {
+                "name": name,
+                "type": FMU_MIME,
+                "source": f"resources/{comp.fmu}.fmu",
+            },
+        )
         conns = ET.SubElement(c_el, _q("ssd:Connectors"))
         for var in connectors[name]:
             con = ET.SubElement(conns, _q("ssd:Connector"), {"name": var.name, "kind": _kind(var)})
@@ -218,29 +231,47 @@ def _ssd(
             ET.SubElement(bindings, _q("ssd:ParameterBinding"), {"source": f"resources/{name}.ssv"})
     conn_el = ET.SubElement(sys_el, _q("ssd:Connections"))
     for c in system.connections:
-        ET.SubElement(conn_el, _q("ssd:Connection"), {
-            "startElement": c.source[0], "startConnector": c.source[1],
-            "endElement": c.target[0], "endConnector": c.target[1],
-        })
+        ET.SubElement(
+            conn_el,
+            _q("ssd:Connection"),
+            {
+                "startElement": c.source[0],
+                "startConnector": c.source[1],
+                "endElement": c.target[0],
+                "endConnector": c.target[1],
+            },
+        )
     annotations = ET.SubElement(sys_el, _q("ssd:Annotations"))
     ann = ET.SubElement(annotations, _q("ssc:Annotation"), {"type": ANNOTATION_TYPE})
+    ann = ET.SubElement(ann, _q("towfmu:System"))  # an ssc:Annotation holds one element
     signals = ET.SubElement(ann, _q("towfmu:Signals"))
     for sig, (inst, var) in system.signals.items():
         ET.SubElement(signals, _q("towfmu:Signal"), {"name": sig, "element": inst, "connector": var})
     guards = ET.SubElement(ann, _q("towfmu:Guards"))
     for g in system.guards:
-        ET.SubElement(guards, _q("towfmu:Guard"), {
-            "element": g.instance, "connector": g.variable, "limit": _num(g.limit), "message": g.message,
-        })
+        ET.SubElement(
+            guards,
+            _q("towfmu:Guard"),
+            {
+                "element": g.instance,
+                "connector": g.variable,
+                "limit": _num(g.limit),
+                "message": g.message,
+            },
+        )
     _units_element(root, "ssd:Units", units)
     exp_attrs = {"startTime": _num(start_time)}
     if stop_time is not None:
         exp_attrs["stopTime"] = _num(stop_time)
     exp = ET.SubElement(root, _q("ssd:DefaultExperiment"), exp_attrs)
     if step_size is not None:
-        ex_ann = ET.SubElement(ET.SubElement(exp, _q("ssd:Annotations")), _q("ssc:Annotation"), {
-            "type": "com.opensimulationplatform",
-        })
+        ex_ann = ET.SubElement(
+            ET.SubElement(exp, _q("ssd:Annotations")),
+            _q("ssc:Annotation"),
+            {
+                "type": "com.opensimulationplatform",
+            },
+        )
         algo = ET.SubElement(ex_ann, _q("osp:Algorithm"))
         ET.SubElement(algo, _q("osp:FixedStepAlgorithm"), {"baseStepSize": _num(step_size)})
     return _xml_bytes(root)
@@ -265,7 +296,9 @@ def ssp_bytes(
     ]
     for name, comp in system.components.items():
         if comp.parameters:
-            members.append((f"resources/{name}.ssv", _ssv(name, comp.parameters, variables[name]), zipfile.ZIP_DEFLATED))
+            members.append(
+                (f"resources/{name}.ssv", _ssv(name, comp.parameters, variables[name]), zipfile.ZIP_DEFLATED)
+            )
     for ident, path in fmus.items():
         members.append((f"resources/{ident}.fmu", path.read_bytes(), zipfile.ZIP_STORED))  # an FMU is a zip already
     buf = io.BytesIO()
@@ -315,12 +348,19 @@ def scenario_ssp_bytes(scenario, fmu_dir: Optional[Path] = None) -> bytes:
 
     sim = scenario.simulation
     return ssp_bytes(
-        towing_pair(scenario), fmu_dir, 0.0, sim.stop_time, sim.step_size, description=scenario.description,
+        towing_pair(scenario),
+        fmu_dir,
+        0.0,
+        sim.stop_time,
+        sim.step_size,
+        description=scenario.description,
     )
 
 
 def write_scenario_packages(
-    scenario_files: Sequence[Path], out_dir: Optional[Path] = None, fmu_dir: Optional[Path] = None,
+    scenario_files: Sequence[Path],
+    out_dir: Optional[Path] = None,
+    fmu_dir: Optional[Path] = None,
 ) -> List[SspOutcome]:
     """Write ``<out_dir>/<scenario name>.ssp`` for each scenario file (out_dir and fmu_dir
     default to the FMU folder), skipping those whose file already holds the same bytes."""
@@ -394,7 +434,9 @@ def _ssd_experiment(root: ET.Element) -> Dict[str, float]:
     for key in ("startTime", "stopTime"):
         if exp.get(key) is not None:
             out[key] = float(exp.get(key))
-    fixed = exp.find(f"{_q('ssd:Annotations')}/{_q('ssc:Annotation')}/{_q('osp:Algorithm')}/{_q('osp:FixedStepAlgorithm')}")
+    fixed = exp.find(
+        f"{_q('ssd:Annotations')}/{_q('ssc:Annotation')}/{_q('osp:Algorithm')}/{_q('osp:FixedStepAlgorithm')}"
+    )
     if fixed is not None and fixed.get("baseStepSize") is not None:
         out["stepSize"] = float(fixed.get("baseStepSize"))
     return out
@@ -477,30 +519,42 @@ def read_ssp(path: Path, extract_dir: Optional[Path] = None) -> Tuple[SystemDesc
             continue
         if c.find(_q("ssc:LinearTransformation")) is not None:
             raise SspError(f"{what}: connections with a linear transformation are not supported")
-        connections.append(Connection(
-            (_attr(c, "startElement", what), _attr(c, "startConnector", what)),
-            (_attr(c, "endElement", what), _attr(c, "endConnector", what)),
-        ))
+        connections.append(
+            Connection(
+                (_attr(c, "startElement", what), _attr(c, "startConnector", what)),
+                (_attr(c, "endElement", what), _attr(c, "endConnector", what)),
+            )
+        )
 
     ann = None
     for a in sys_el.iterfind(f"{_q('ssd:Annotations')}/{_q('ssc:Annotation')}"):
         if a.get("type") == ANNOTATION_TYPE:
             ann = a
     if ann is not None:
+        ann = ann.find(_q("towfmu:System"))
+    if ann is not None:
         signals = {
             _attr(s, "name", what): (_attr(s, "element", what), _attr(s, "connector", what))
             for s in ann.iterfind(f"{_q('towfmu:Signals')}/{_q('towfmu:Signal')}")
         }
         guards = tuple(
-            Guard(_attr(g, "element", what), _attr(g, "connector", what), float(_attr(g, "limit", what)),
-                  g.get("message", ""))
+            Guard(
+                _attr(g, "element", what),
+                _attr(g, "connector", what),
+                float(_attr(g, "limit", what)),
+                g.get("message", ""),
+            )
             for g in ann.iterfind(f"{_q('towfmu:Guards')}/{_q('towfmu:Guard')}")
         )
     else:  # not written by towfmu: record every output connector, no guards
         signals = {f"{inst}.{var}": (inst, var) for inst, var in outputs}
         guards = ()
     system = SystemDescription(
-        components, tuple(connections), signals, guards, name=sys_el.get("name") or root.get("name") or "system",
+        components,
+        tuple(connections),
+        signals,
+        guards,
+        name=sys_el.get("name") or root.get("name") or "system",
     )
     try:
         system.validate()

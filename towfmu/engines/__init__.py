@@ -6,37 +6,44 @@ after the previous step; values travel one step late). The adapters return a
 :class:`towfmu.master.SimulationResult`, the same shape as towfmu's master
 (``time`` and ``signals`` y1..gamma), so :func:`max_differences` compares any two.
 
-What each engine really does (measured on the towing pair, see tests/test_engines.py):
+What each engine really does (measured on the towing pair, see tests/test_engines.py;
+:func:`alignment` gives the sample offsets for :func:`max_differences`):
 
-- libcosim propagates the initial outputs through the connections before the
-  first step (its SSP parameter set is applied before fmi2EnterInitializationMode),
-  records its first sample after that initialisation, then one per step. It
-  steps exactly like towfmu's ``Jacobi(initial_propagation=True)``: every signal
-  agrees sample for sample (:data:`LAGS` ``["libcosim"]`` is empty).
-- ecos applies the SSP parameter set *inside* initialisation mode, after
-  fmi2EnterInitializationMode. towfmu's hull FMUs fix their initial outputs on
-  entering initialisation mode, so ecos' initial propagation carries the FMUs'
-  built-in start values (hulls on the track: towline angle 0, rudder 0), not
-  the scenario's; the feedthrough FMUs (towline, controller) do get the hulls'
-  true initial outputs when initialisation ends. So the hulls' first ecos step
-  runs with gamma = delta = 0; when the hulls start with psi1 = psi2 = 0 (every
-  bundled scenario) that step is force free and the hulls stay where they were,
-  and from then on ecos steps exactly like ``Jacobi(initial_propagation=True)``,
-  one step later. ecos also re-reads every FMU's outputs after setting its
-  inputs, so its towline angle and rudder at t_k are computed from the hulls at
-  t_k, where towfmu's Jacobi records those computed from the hulls at t_(k-1):
-  the two one-step shifts cancel for gamma and delta. Net: ecos' hull states at
-  t_(k+1) equal towfmu's at t_k; its gamma and delta at t_k equal towfmu's at
-  t_k (:data:`LAGS` ``["ecos"]``). ``Jacobi(initial_propagation=False)`` (first
-  step with every input, the feedthrough FMUs' too, at its start value) is not
-  what ecos does: it lags ecos by one more step.
+- libcosim applies the SSP parameter set before fmi2EnterInitializationMode,
+  propagates the initial outputs through the connections, records its first
+  sample after that initialisation (t = 0), then one per step, at exact times
+  (integer nanoseconds). It steps like towfmu's ``Jacobi(initial_propagation=True)``,
+  sample for sample. The only difference: libcosim passes each FMU the step size
+  t_(k+1) - t_k of its floating-point time points (0.03 - 0.02 = 0.009999999999999998),
+  so the hulls integrate some steps with h one ulp short: differences of 1e-17 at
+  t = 20, growing with the unstable motion.
+- ecos applies the SSP parameter set *inside* initialisation mode (after
+  fmi2EnterInitializationMode; FMI 2.0 allows that). If an FMU fixes its initial
+  outputs on entering initialisation mode (towfmu's hulls do: their states are set
+  from y_start, ... in enter_initialization_mode), ecos' initial propagation
+  carries the FMUs' built-in start values (hulls on the track), not the
+  scenario's: the hulls' first step runs with towline angle 0 and rudder 0. When
+  the hulls start at rest with psi = v = r = 0 (every bundled scenario) that step
+  is force free, the hulls stay put, and ecos then steps like
+  ``Jacobi(initial_propagation=True)`` one step later: its hull states at
+  t_(k+1) equal towfmu's at t_k, bit for bit. (From any other start the first
+  step differs and so does everything after it.) If the hulls' outputs follow
+  their start parameters in initialisation mode, ecos propagates the scenario's
+  initial values and its hull states equal towfmu's at the same t_k.
+  Either way ecos re-reads every FMU's outputs after setting its inputs, so its
+  towline angle and rudder at t_k are computed from the hulls at t_k, where
+  towfmu's Jacobi (and libcosim) record those computed from the hulls at
+  t_(k-1). Its times are t_(k+1) = t_k + h in floating point (3e-13 off at t = 20).
+- ``Jacobi(initial_propagation=False)`` (the first step with every input, the
+  feedthrough FMUs' too, at its start value) is neither: with the hulls starting
+  at rest its hull states lag libcosim's by two steps.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
-from typing import Callable, Dict, Mapping, Optional, Sequence, Tuple
+from typing import Dict, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -47,7 +54,7 @@ from ..system import SystemDescription
 
 __all__ = [
     "ENGINES",
-    "LAGS",
+    "alignment",
     "EngineUnavailable",
     "engine_unavailable_reason",
     "max_differences",
@@ -57,15 +64,6 @@ __all__ = [
 
 #: The engines and the modules their Python packages are imported as.
 ENGINES: Dict[str, str] = {"libcosim": "libcosimpy", "ecos": "ecospy"}
-
-#: The signals of the towing pair that come from the hulls (their states).
-HULL_STATE_SIGNALS = ("y1", "y2", "psi1", "psi2", "v1", "v2", "r1", "r2")
-
-#: For :func:`max_differences`: engine sample k + lag corresponds to towfmu's Jacobi sample k.
-LAGS: Dict[str, Dict[str, int]] = {
-    "libcosim": {},
-    "ecos": {name: 1 for name in HULL_STATE_SIGNALS},
-}
 
 
 class EngineUnavailable(TowfmuError):
@@ -91,10 +89,24 @@ def engine_unavailable_reason(name: str) -> Optional[str]:
 
 
 def reference_algorithm(name: str) -> Algorithm:
-    """towfmu's master mode that steps like the engine (compare with :data:`LAGS`)."""
+    """towfmu's master mode that steps like the engine (align the samples with :func:`alignment`)."""
     if name not in ENGINES:
         raise ValueError(f"unknown engine {name!r}; known: {', '.join(ENGINES)}")
     return Jacobi(initial_propagation=True)
+
+
+def alignment(name: str, ssp_path: Path) -> Dict[str, int]:
+    """Per signal, the lag L such that the engine's sample k + L corresponds to sample k of
+    towfmu's :func:`reference_algorithm` run (both recorded every step); see the module notes."""
+    if name == "libcosim":
+        return {}
+    if name == "ecos":
+        from ..ssp import read_ssp
+        from .ecos_engine import ecos_alignment
+
+        system, fmu_dir = read_ssp(ssp_path)
+        return ecos_alignment(system, fmu_dir)
+    raise ValueError(f"unknown engine {name!r}; known: {', '.join(ENGINES)}")
 
 
 def run_engine(
@@ -159,9 +171,16 @@ def make_result(
     signals = {sig: np.asarray(values[iv][:end], dtype=float) for sig, iv in system.signals.items()}
     t = np.asarray(times[:end], dtype=float)
     return SimulationResult(
-        time=t, signals=signals, completed=completed, message=message,
-        stop_time_reached=float(t[-1]) if len(t) else 0.0, wall_time=wall_time, algorithm=engine,
-        step_size=step_size, n_steps=n_steps, extras=dict(extras or {}),
+        time=t,
+        signals=signals,
+        completed=completed,
+        message=message,
+        stop_time_reached=float(t[-1]) if len(t) else 0.0,
+        wall_time=wall_time,
+        algorithm=engine,
+        step_size=step_size,
+        n_steps=n_steps,
+        extras=dict(extras or {}),
     )
 
 
@@ -183,9 +202,9 @@ def max_differences(
 ) -> Dict[str, float]:
     """max |other[k + lag] - reference[k]| per signal over the samples both have.
 
-    lags (per signal, default 0) says which sample of `other` corresponds to sample k
-    of `reference` (see :data:`LAGS`). The two must share their output times (within
-    time_tolerance [L/U]); raises ValueError otherwise."""
+    lags (per signal, default 0; may be negative) says which sample of `other`
+    corresponds to sample k of `reference` (see :func:`alignment`). The two must
+    share their output times (within time_tolerance [L/U]); raises ValueError otherwise."""
     lags = lags or {}
     n = min(len(reference.time), len(other.time))
     if n == 0:
@@ -196,12 +215,12 @@ def max_differences(
     out = {}
     for name in signals or reference.signals:
         lag = int(lags.get(name, 0))
-        a = reference.signals[name]
-        b = other.signals[name]
-        m = min(len(a), len(b) - lag)
+        a = reference.signals[name][max(0, -lag) :]
+        b = other.signals[name][max(0, lag) :]
+        m = min(len(a), len(b))
         if m <= 0:
             raise ValueError(f"{name}: no overlap with lag {lag}")
-        out[name] = float(np.max(np.abs(b[lag:lag + m] - a[:m])))
+        out[name] = float(np.max(np.abs(b[:m] - a[:m])))
     return out
 
 
@@ -209,6 +228,3 @@ def largest(differences: Mapping[str, float]) -> Tuple[str, float]:
     """(signal, difference) of the largest difference."""
     name = max(differences, key=lambda k: differences[k])
     return name, differences[name]
-
-
-Runner = Callable[..., SimulationResult]

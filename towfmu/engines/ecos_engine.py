@@ -15,9 +15,10 @@ ecos' shared library needs TBB (Debian: ``apt-get install libtbb12``).
 
 from __future__ import annotations
 
+import shutil
 import time as _time
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
@@ -89,6 +90,68 @@ def run_ecos(
     data = np.asarray(rows, dtype=float)
     values: Dict[Tuple[str, str], np.ndarray] = {iv: data[:, j] for j, iv in enumerate(variables)}
     return make_result(
-        "ecos", system, np.asarray(times), values, step_size, done, t_stepped - t_loaded,
-        extras={"total_wall_time": wall, "setup_time": t_loaded - wall0}, failure=failure,
+        "ecos",
+        system,
+        np.asarray(times),
+        values,
+        step_size,
+        done,
+        t_stepped - t_loaded,
+        extras={"total_wall_time": wall, "setup_time": t_loaded - wall0},
+        failure=failure,
     )
+
+
+def _follows_start_parameters(fmu: Path, outputs: Sequence[str]) -> bool:
+    """True if, in initialisation mode, each output X shows a value just set to its parameter X_start."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmu))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    directory = extract(str(fmu))
+    slave = FMU2Slave(
+        guid=md.guid, unzipDirectory=directory, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="probe"
+    )
+    try:
+        slave.instantiate()
+        slave.setupExperiment(startTime=0.0)
+        slave.enterInitializationMode()
+        probe = [0.125 * (i + 1) for i in range(len(outputs))]
+        slave.setReal([vr[f"{o}_start"] for o in outputs], probe)
+        shown = slave.getReal([vr[o] for o in outputs])
+        slave.exitInitializationMode()
+        slave.terminate()
+        return list(shown) == probe
+    finally:
+        slave.freeInstance()
+        shutil.rmtree(directory, ignore_errors=True)
+
+
+def ecos_alignment(system: SystemDescription, fmu_dir: Path) -> Dict[str, int]:
+    """The lags of ecos' samples against towfmu's Jacobi(initial_propagation=True)
+    (see towfmu.engines): probes whether the FMUs' outputs X follow their start
+    parameters X_start in initialisation mode (what ecos needs to propagate the
+    SSP's initial values). Feedthrough outputs (those depending on inputs) are the
+    ones ecos samples one step ahead. The probe runs the FMU in this process: a
+    process that already ran another build of the same FMU (towfmu's bundled
+    physics packages have fixed names) probes that build's code."""
+    from fmpy import read_model_description
+
+    from ..fmu_catalog import fmu_path
+
+    feedthrough: Dict[Tuple[str, str], bool] = {}
+    started: Dict[str, List[str]] = {}  # instance -> its outputs X with a parameter X_start
+    probed: Dict[str, bool] = {}
+    for name, comp in system.components.items():
+        path = fmu_path(comp.fmu, fmu_dir)
+        md = read_model_description(str(path))
+        deps = {u.variable.name: bool(u.dependencies is None or u.dependencies) for u in md.outputs}
+        names = {v.name for v in md.modelVariables}
+        feedthrough.update({(name, var): dep for var, dep in deps.items()})
+        started[name] = [o for o, dep in deps.items() if not dep and f"{o}_start" in names]
+        if started[name] and comp.fmu not in probed:
+            probed[comp.fmu] = _follows_start_parameters(path, started[name])
+    if all(probed.values()):
+        return {sig: -1 for sig, iv in system.signals.items() if feedthrough.get(iv, False)}
+    return {sig: 1 for sig, (inst, var) in system.signals.items() if var in started[inst]}

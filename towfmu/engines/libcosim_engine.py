@@ -37,7 +37,15 @@ def load():
         libcosimc()
     except (ImportError, OSError) as exc:
         raise EngineUnavailable(f"libcosimpy cannot be imported ({exc}); pip install libcosimpy") from None
-    return CosimExecution, CosimObserver, CosimLogging, CosimVariableType, libcosimc, wrap_function, get_last_error_message
+    return (
+        CosimExecution,
+        CosimObserver,
+        CosimLogging,
+        CosimVariableType,
+        libcosimc,
+        wrap_function,
+        get_last_error_message,
+    )
 
 
 def to_nanoseconds(t: float) -> int:
@@ -54,8 +62,7 @@ def run_libcosim(
 ) -> SimulationResult:
     """Run the .ssp in libcosim from 0 to stop_time with a fixed step (both [L/U]);
     see towfmu.engines.run_engine."""
-    (CosimExecution, CosimObserver, CosimLogging, CosimVariableType, libcosimc, wrap_function,
-     last_error) = load()
+    (CosimExecution, CosimObserver, CosimLogging, CosimVariableType, libcosimc, wrap_function, last_error) = load()
     system = load_system(ssp_path, system)
     n_steps = steps_of(stop_time, step_size)
     if output_every < 1:
@@ -82,9 +89,18 @@ def run_libcosim(
     failure = None if ok else f"libcosim stopped: {last_error()}"
 
     get_samples = wrap_function(
-        lib=libcosimc(), funcname="cosim_observer_slave_get_real_samples",
-        argtypes=[ctypes.c_void_p, ctypes.c_int, ctypes.c_uint32, ctypes.c_int64, ctypes.c_size_t,
-                  ctypes.POINTER(ctypes.c_double), ctypes.POINTER(ctypes.c_int64), ctypes.POINTER(ctypes.c_int64)],
+        lib=libcosimc(),
+        funcname="cosim_observer_slave_get_real_samples",
+        argtypes=[
+            ctypes.c_void_p,
+            ctypes.c_int,
+            ctypes.c_uint32,
+            ctypes.c_int64,
+            ctypes.c_size_t,
+            ctypes.POINTER(ctypes.c_double),
+            ctypes.POINTER(ctypes.c_int64),
+            ctypes.POINTER(ctypes.c_int64),
+        ],
         restype=ctypes.c_int64,
     )
     size = n_steps + 1
@@ -96,9 +112,14 @@ def run_libcosim(
         st = np.zeros(size, dtype=np.int64)
         tp = np.zeros(size, dtype=np.int64)
         count = get_samples(
-            obs_ptr, index[inst], refs[inst][var], 0, size,
+            obs_ptr,
+            index[inst],
+            refs[inst][var],
+            0,
+            size,
             vals.ctypes.data_as(ctypes.POINTER(ctypes.c_double)),
-            st.ctypes.data_as(ctypes.POINTER(ctypes.c_int64)), tp.ctypes.data_as(ctypes.POINTER(ctypes.c_int64)),
+            st.ctypes.data_as(ctypes.POINTER(ctypes.c_int64)),
+            tp.ctypes.data_as(ctypes.POINTER(ctypes.c_int64)),
         )
         if count < 0:
             raise EngineUnavailable(f"libcosim: cannot read the samples of {inst}.{var}: {last_error()}")
@@ -112,8 +133,13 @@ def run_libcosim(
 
     keep = (steps % output_every == 0) | (steps == steps[-1])
     return make_result(
-        "libcosim", system, times[keep] / NANOSECONDS, {k: v[keep] for k, v in values.items()}, step_size,
-        int(steps[-1]), t_stepped - t_loaded,
+        "libcosim",
+        system,
+        times[keep] / NANOSECONDS,
+        {k: v[keep] for k, v in values.items()},
+        step_size,
+        int(steps[-1]),
+        t_stepped - t_loaded,
         extras={"total_wall_time": wall, "setup_time": t_loaded - wall0, "steps": steps[keep]},
         failure=failure,
     )

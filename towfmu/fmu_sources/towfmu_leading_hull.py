@@ -21,10 +21,6 @@ class LeadingHull(Fmi2Slave):
         self.model = leading_hull()
         register_component(self, self.model)
 
-    # Outputs show the start values already in initialisation mode.
-    def enter_initialization_mode(self):
-        self.model.initialize()
-
     def exit_initialization_mode(self):
         self.model.initialize()
 

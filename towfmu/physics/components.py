@@ -60,12 +60,32 @@ class Hull:
             self.Ydelta, self.Ndelta = ship.Ydelta, ship.Ndelta
         self.attachment = 0.5
         self.max_substep = 0.01
+        self._stepping = False  # True once initialisation is over
         self.v_start = self.r_start = self.psi_start = self.y_start = 0.0
         self.tension = 0.0
         self.gamma = 0.0
         self.delta = 0.0
         self.v = self.r = self.psi = self.y = 0.0
         self._c = None
+
+    # Until stepping starts, a start value is also the state: the outputs an importer
+    # reads in initialisation mode follow the *_start parameters it has just set.
+    def _start_property(state: str):  # noqa: N805 - a property factory used in the class body
+        def get(self) -> float:
+            return self.__dict__[f"_{state}_start"]
+
+        def set(self, value: float) -> None:
+            self.__dict__[f"_{state}_start"] = value
+            if not self.__dict__.get("_stepping", False):
+                setattr(self, state, value)
+
+        return property(get, set)
+
+    v_start = _start_property("v")
+    r_start = _start_property("r")
+    psi_start = _start_property("psi")
+    y_start = _start_property("y")
+    del _start_property
 
     def variables(self) -> List[VariableSpec]:
         where = "aft" if self.role == LEADING else "forward"
@@ -112,9 +132,11 @@ class Hull:
         return 0.0, 0.0
 
     def initialize(self) -> None:
-        """Called on leaving initialisation mode: fix the coefficients, set the states."""
+        """Called on leaving initialisation mode: fix the coefficients, set the states.
+        (An fmi2Reset makes a new component, so stepping never has to be undone.)"""
         self._c = self._coefficients()
         self.v, self.r, self.psi, self.y = self.v_start, self.r_start, self.psi_start, self.y_start
+        self._stepping = True
 
     def rates(self) -> Tuple[float, float, float, float]:
         """(v', r', psi', y') at the current state and inputs."""

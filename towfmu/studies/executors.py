@@ -56,7 +56,7 @@ class Executor(ABC):
     def map(self, fn: Callable[..., R], tasks: Sequence[tuple], desc: str = "tasks") -> list[R]:
         """``[fn(*t) for t in tasks]``, in the tasks' order."""
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - optional hook, nothing to release by default
         """Release the executor's resources (processes, client)."""
 
     def __enter__(self) -> Executor:
@@ -152,7 +152,7 @@ class DaskExecutor(Executor):
         out: list[Any] = [None] * len(tasks)
         with _bar(len(tasks), desc, self.progress, self.stream) as bar:
             try:
-                for fut in dask_completed(futures):
+                for fut in dask_completed(futures, loop=self.client.loop):
                     out[index[fut.key]] = fut.result()
                     bar.update(1)
             except BaseException:

@@ -38,6 +38,7 @@ import json
 import threading
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, Optional, Union
 
 import numpy as np
@@ -50,6 +51,7 @@ from towfmu.physics.ships import HULL_COEFFICIENT_NAMES, RUDDER_COEFFICIENT_NAME
 from towfmu.scenario import ATTACHMENT_RANGE, Controller, Scenario, parse_scenario
 
 __all__ = [
+    "EXTRACTIONS",
     "GEOMETRY_PARAMETERS",
     "METHODS",
     "AnalyticModel",
@@ -320,25 +322,31 @@ class AnalyticModel:
         return critical_eigenvalue(self.matrices(values))
 
 
-def _default_linearizer(base: Scenario, fmu_dir: Optional[str]) -> Callable[[Scenario], NDArray[np.float64]]:
+#: The extractor's constructions (:mod:`towfmu.extract`): the FMUs' derivative outputs after the
+#: master's exchange (default for studies: no coupling error, ~10 ms a point) or the co-simulation's
+#: Richardson-extrapolated step map (as ``towfmu.run --linearize cosim``; ~5x slower).
+EXTRACTIONS = ("derivatives", "step-map")
+
+
+def _default_linearizer(base: Scenario, fmu_dir: Optional[str],
+                        extraction: str = "derivatives") -> Callable[[Scenario], NDArray[np.float64]]:  # fmt: skip
     """scenario -> its (8, 8) Jacobian in the thesis' order, by the co-simulation extractor.
 
-    Uses ``towfmu.extract.Linearizer`` (one set of loaded FMUs reused for every point) when the
-    extractor offers it, else ``towfmu.extract.linearize_scenario`` per point (which reloads the FMUs,
-    ~0.3 s a point). Raises ImportError if :mod:`towfmu.extract` does not exist yet.
+    One ``towfmu.extract.Linearizer`` of the base system (the FMUs loaded once, ~0.1-0.3 s) serves
+    every point: a point's scenario becomes ``overrides``, the parameters of every instance of its
+    ``towing_pair`` system (hull coefficients and attachment, towline length/xp/tension, controller
+    gains and limit). Raises ImportError if :mod:`towfmu.extract` is missing.
     """
-    from towfmu import extract  # the lead's module
+    from towfmu.extract import Linearizer
+    from towfmu.system import towing_pair
 
-    linearizer_cls = getattr(extract, "Linearizer", None)
-    if linearizer_cls is not None and hasattr(linearizer_cls, "for_scenario"):
-        # Adapter for a long-lived worker: Linearizer.for_scenario(base, fmu_dir) -> obj with
-        # .linearize_scenario(scenario). Extend here once the extractor's interface is final.
-        worker = linearizer_cls.for_scenario(base, fmu_dir=fmu_dir)
-        return lambda sc: np.asarray(worker.linearize_scenario(sc).jacobian, dtype=float)
+    worker = Linearizer(towing_pair(base), None if fmu_dir is None else Path(fmu_dir))
 
     def one(sc: Scenario) -> NDArray[np.float64]:
-        return np.asarray(extract.linearize_scenario(sc, fmu_dir=fmu_dir).jacobian, dtype=float)
+        overrides = {name: dict(c.parameters) for name, c in towing_pair(sc).components.items()}
+        return np.asarray(worker.linearize(method=extraction, overrides=overrides).jacobian, dtype=float)
 
+    one.close = worker.close  # type: ignore[attr-defined]
     return one
 
 
@@ -352,11 +360,12 @@ class CosimModel:
     method = "cosim"
     batched = False
 
-    def __init__(self, base: Scenario, fmu_dir: Optional[str] = None,
+    def __init__(self, base: Scenario, fmu_dir: Optional[str] = None, extraction: str = "derivatives",
                  linearizer: Optional[Callable[[Scenario], NDArray[np.float64]]] = None) -> None:  # fmt: skip
         self.base = base
         self.fmu_dir = fmu_dir
-        self._linearize = linearizer if linearizer is not None else _default_linearizer(base, fmu_dir)
+        self.extraction = extraction
+        self._linearize = linearizer if linearizer is not None else _default_linearizer(base, fmu_dir, extraction)
 
     def _points(self, values: Mapping[str, ArrayLike]) -> tuple[tuple[int, ...], list[dict[str, float]]]:
         names = list(values)
@@ -389,18 +398,24 @@ Model = Union[AnalyticModel, CosimModel]
 @dataclass(frozen=True)
 class ModelSpec:
     """What a worker needs to rebuild a model: the method, the base scenario (normalised JSON
-    string of ``Scenario.source``) and the FMU directory. Picklable, hashable."""
+    string of ``Scenario.source``), the FMU directory and the extraction (cosim). Picklable, hashable."""
 
     method: str
     base_json: str
     fmu_dir: Optional[str] = None
+    extraction: str = "derivatives"
 
     @classmethod
-    def of(cls, method: str, base: Scenario, fmu_dir: Optional[str] = None) -> ModelSpec:
+    def of(
+        cls, method: str, base: Scenario, fmu_dir: Optional[str] = None, extraction: str = "derivatives"
+    ) -> ModelSpec:
         """The spec of ``method`` on ``base``."""
         if method not in METHODS:
             raise ScenarioError("method", f"unknown method {method!r}; known: {', '.join(METHODS)}")
-        return cls(method, json.dumps(base.source, sort_keys=True), None if fmu_dir is None else str(fmu_dir))
+        if extraction not in EXTRACTIONS:
+            raise ScenarioError("extraction", f"unknown extraction {extraction!r}; known: {', '.join(EXTRACTIONS)}")
+        fmu = None if fmu_dir is None else str(fmu_dir)
+        return cls(method, json.dumps(base.source, sort_keys=True), fmu, extraction)
 
     def base(self) -> Scenario:
         """The base scenario."""
@@ -424,5 +439,5 @@ def get_model(spec: ModelSpec) -> Model:
     cache: dict[ModelSpec, CosimModel] = getattr(_LOCAL, "models", None) or {}
     _LOCAL.models = cache
     if spec not in cache:
-        cache[spec] = CosimModel(spec.base(), spec.fmu_dir)
+        cache[spec] = CosimModel(spec.base(), spec.fmu_dir, spec.extraction)
     return cache[spec]

@@ -57,7 +57,7 @@ def plot_sweep(result: SweepResult, path: Union[str, Path]) -> Path:
     plt = _pyplot()
     spec = result.spec
     fig, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
-    for combo, d in zip(result.combinations, result.degree):
+    for combo, d in zip(result.combinations, result.degree, strict=False):
         label = ", ".join(_value_label(k, v) for k, v in combo.items()) or None
         ax.plot(result.x, d, lw=1.6, label=label)
     ax.axhline(0.0, color="k", lw=0.8, ls="--")

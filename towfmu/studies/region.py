@@ -43,10 +43,10 @@ from typing import Any, Optional, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from towfmu.errors import FmuMissingError, ScenarioError, TowfmuError
+from towfmu.errors import FmuMissingError, ScenarioError
 from towfmu.scenario import Scenario
 from towfmu.studies.executors import Executor, make_executor
-from towfmu.studies.parameters import AnalyticModel, Model, ModelSpec, base_value, get_model, parameter
+from towfmu.studies.parameters import AnalyticModel, Model, ModelSpec, get_model, parameter
 from towfmu.studies.spec import (
     ROOTS,
     SOLVERS,
@@ -347,6 +347,7 @@ def find_region(
     solver: Optional[str] = None,
     executor: Optional[Executor] = None,
     fmu_dir: Optional[Union[str, Path]] = None,
+    extraction: Optional[str] = None,
 ) -> RegionResult:
     """Compute a region (see the module docstring); the spec's method/root/solver unless overridden.
 
@@ -366,7 +367,7 @@ def find_region(
     rows = [[*combo.values(), xv] for combo in spec.combinations() for xv in spec.x.values]
     outer = np.array(rows, dtype=float).reshape(len(rows), len(names))
     y = spec.y.values
-    mspec = ModelSpec.of(method, spec.base, None if fmu_dir is None else str(fmu_dir))
+    mspec = ModelSpec.of(method, spec.base, None if fmu_dir is None else str(fmu_dir), extraction or spec.extraction)
     per_task = max(1, CHUNK_EVALUATIONS // y.size) if method == "analytic" else 1
     tasks = [(mspec, names, outer[s:e], spec.y.name, y, root, solver) for s, e in _chunks(len(outer), per_task)]
     own = executor is None
@@ -378,7 +379,7 @@ def find_region(
             ex.close()
     degree = np.concatenate([p[0] for p in parts], axis=0)
     offsets = np.cumsum([0] + [e - s for s, e in _chunks(len(outer), per_task)])[:-1]
-    point = np.concatenate([p[1] + off for p, off in zip(parts, offsets)]).astype(np.intp)
+    point = np.concatenate([p[1] + off for p, off in zip(parts, offsets, strict=False)]).astype(np.intp)
     value = np.concatenate([p[2] for p in parts])
     direction = np.concatenate([p[3] for p in parts]).astype(int)
     frequency = np.concatenate([p[4] for p in parts])
@@ -395,7 +396,7 @@ def find_region(
         spec=spec, method=method, root=root, solver=solver, outer_names=names, outer_values=outer,
         y_name=spec.y.name, y=y, degree=degree, point=point, value=value, direction=direction,
         frequency=frequency, status=status.astype(object), classical=classical,
-        elapsed=time.perf_counter() - t0, executor=ex.description,
+        elapsed=time.perf_counter() - t0, executor=ex.description, extra={"extraction": mspec.extraction},
     )  # fmt: skip
 
 
@@ -480,6 +481,7 @@ def region_summary(result: RegionResult) -> dict[str, Any]:
         "spec": result.spec.source,
         "base": result.spec.base.source,
         "method": result.method,
+        "extraction": result.extra.get("extraction") if result.method == "cosim" else None,
         "root": result.root,
         "solver": result.solver,
         "xtol": XTOL if result.root == "exact" else None,
@@ -547,7 +549,7 @@ def classical_vs_coupled(
     start, stop, step = tc_range
     tc = np.round(start + step * np.arange(int(np.floor((stop - start) / step + 1e-9)) + 1), 12)
     _, _, roots, sign, _ = crossings(model, {"length": np.array([scenario.towline.length])}, "tc", tc)
-    crit = [{"tc": float(r), "direction": DIRECTIONS[int(s)]} for r, s in zip(roots, sign)]
+    crit = [{"tc": float(r), "direction": DIRECTIONS[int(s)]} for r, s in zip(roots, sign, strict=False)]
     if cl.stable == coupled_stable:
         kind = "agree"
     elif cl.stable:
@@ -638,7 +640,9 @@ def build_parser() -> argparse.ArgumentParser:
                    help="the scanned TC grid (default 0.1:2.0:0.01, the thesis' Appendix L)")  # fmt: skip
     g.add_argument("--xp1", type=float, default=None, help="leading-ship attachment aft of amidships (default 0.5)")
     g.add_argument("--xp2", type=float, default=None, help="trailing-ship attachment forward of amidships (0.5)")
-    g.add_argument("--base", metavar="SCENARIO", default=None, help="base scenario file (default: SLICE tows Kaimalino)")
+    g.add_argument(
+        "--base", metavar="SCENARIO", default=None, help="base scenario file (default: SLICE tows Kaimalino)"
+    )
     g.add_argument("--name", default="region", help="name of the study (default: region)")
     p.add_argument("--root", choices=ROOTS, default=None,
                    help="exact (bracket + root finder, default) or grid (the thesis' linear interpolation)")  # fmt: skip
@@ -696,7 +700,9 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
     if args.spec is not None:
         extra = [f for f in ("tension", "length", "tc_range", "xp1", "xp2", "base") if getattr(args, f) is not None]
         if extra:
-            raise ScenarioError(f"--{extra[0].replace('_', '-')}", "give either a SPEC or the scripted options, not both")
+            raise ScenarioError(
+                f"--{extra[0].replace('_', '-')}", "give either a SPEC or the scripted options, not both"
+            )
         spec = load_spec(args.spec, kind="region")
     else:
         spec = _scripted_spec(args)
@@ -715,7 +721,7 @@ def _execute(spec: RegionSpec, method: str, args: argparse.Namespace) -> tuple[s
     with executor_from_args(args) as ex:
         try:
             result = find_region(spec, method=method, root=args.root, solver=args.solver, executor=ex,
-                                 fmu_dir=args.fmu_dir)  # fmt: skip
+                                 fmu_dir=args.fmu_dir, extraction=args.extraction)  # fmt: skip
         except ImportError as exc:
             raise FmuMissingError(f"method: the co-simulation extractor is not available ({exc})") from None
     files = write_region(result, out, plot=not args.no_plot)
@@ -724,4 +730,3 @@ def _execute(spec: RegionSpec, method: str, args: argparse.Namespace) -> tuple[s
 
 if __name__ == "__main__":  # pragma: no cover
     sys.exit(main())
-

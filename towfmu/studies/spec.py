@@ -7,7 +7,8 @@ A **sweep** (``python -m towfmu.sweep``)::
      "fixed": {"tension": 0.01, "tc": 2.0},          # parameters set on the base
      "vary": {"parameter": "length", "start": 0.1, "stop": 2.0, "step": 0.01},
      "series": {"tension": [0.005, 0.01]},           # optional: one curve per combination
-     "method": "analytic"}                           # or "cosim"
+     "method": "analytic",                           # or "cosim"
+     "extraction": "derivatives"}                    # cosim only: or "step-map"
 
 A **region** (``python -m towfmu.region``)::
 
@@ -54,7 +55,7 @@ from numpy.typing import NDArray
 
 from towfmu.errors import FmuMissingError, ScenarioError, TowfmuError
 from towfmu.scenario import Scenario, check_gains, parse_scenario, read_scenario_json
-from towfmu.studies.parameters import METHODS, AnalyticModel, Parameter, parameter
+from towfmu.studies.parameters import EXTRACTIONS, METHODS, AnalyticModel, Parameter, parameter
 
 __all__ = [
     "EXIT_FAILED",
@@ -87,7 +88,7 @@ RANGE_DECIMALS = 12
 
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 _AXIS_KEYS = ("parameter", "values", "start", "stop", "step", "num")
-_COMMON_KEYS = ("study", "name", "description", "base", "fixed", "method")
+_COMMON_KEYS = ("study", "name", "description", "base", "fixed", "method", "extraction")
 _SWEEP_KEYS = (*_COMMON_KEYS, "vary", "series")
 _REGION_KEYS = (*_COMMON_KEYS, "x", "y", "family", "root", "solver", "classical")
 _BASE_KEYS = ("name", "description", "ships", "towline", "controller", "initial", "simulation")
@@ -121,6 +122,7 @@ class _SpecBase:
     method: str
     origin: str
     source: dict
+    extraction: str
 
 
 @dataclass(frozen=True)
@@ -163,7 +165,7 @@ Spec = Union[SweepSpec, RegionSpec]
 def _combinations(axes: Sequence[Axis]) -> list[dict[str, float]]:
     if not axes:
         return [{}]
-    return [dict(zip((a.name for a in axes), (float(v) for v in combo)))
+    return [dict(zip((a.name for a in axes), (float(v) for v in combo), strict=False))
             for combo in product(*(a.values for a in axes))]  # fmt: skip
 
 
@@ -377,12 +379,13 @@ def _build_base(spec_name: str, value: Any, base_dir: Optional[Path], fixed: Map
         if not isinstance(d[key], Mapping):
             raise ScenarioError(f"base.{key}", f"expected an object, got {_type_name(d[key])}")
         d[key] = dict(d[key])
+    d["ships"] = {**_DEFAULT_SHIPS, **d["ships"]}
     for name, v in fixed.items():
         _set_parameter(d, name, v)
     for axis in axes:
         if not _has_parameter(d, axis.name):
             _set_parameter(d, axis.name, float(axis.values[0]))
-    for name, key in (("tension", "towline"), ("length", "towline"), ("tc", "controller")):
+    for name in ("tension", "length", "tc"):
         if not _has_parameter(d, name):
             raise ScenarioError(f"fixed.{name}", f"missing: the {where} gives no {name}; set it in fixed or vary it")
     try:
@@ -448,6 +451,7 @@ def parse_spec(data: Any, origin: str = "<dict>", kind: Optional[str] = None,
     if not isinstance(description, str):
         raise ScenarioError("description", f"expected a string, got {_type_name(description)}")
     method = _choice(obj, "method", METHODS, "analytic")
+    extraction = _choice(obj, "extraction", EXTRACTIONS, "derivatives")
     fixed = _fixed(obj.get("fixed", {}))
 
     if study == "sweep":
@@ -482,7 +486,7 @@ def parse_spec(data: Any, origin: str = "<dict>", kind: Optional[str] = None,
     base = _build_base(name, obj.get("base"), base_dir, fixed, axes)
     _dry_run(base, axes)
     common = dict(name=name, description=description, base=base, fixed=fixed, method=method, origin=origin,
-                  source=_normalised(obj, name, study, method))  # fmt: skip
+                  source=_normalised(obj, name, study, method), extraction=extraction)  # fmt: skip
     if study == "sweep":
         return SweepSpec(**common, vary=vary, series=series)
     return RegionSpec(**common, x=x, y=y, family=family, root=root, solver=solver, classical=classical)
@@ -514,23 +518,20 @@ def parse_axis_text(text: str, field: str, default_step: Optional[float] = None)
 
 def _parse_axis_text(t: str, text: str, field: str, default_step: Optional[float]) -> NDArray[np.float64]:
     try:
-        if ":" in t:
-            parts = [float(s) for s in t.split(":")]
-            if len(parts) == 2 and default_step is not None:
-                parts.append(default_step)
-            if len(parts) != 3:
-                raise ScenarioError(field, f"expected start:stop:step, got {text!r}")
-            if not all(math.isfinite(v) for v in parts):
-                raise ScenarioError(field, f"must be finite, got {text!r}")
-            return _range(parts[0], parts[1], parts[2], field)
-        values = [float(s) for s in t.split(",") if s.strip()]
+        parts = [float(p) for p in (t.split(":") if ":" in t else t.split(",")) if p.strip()]
     except ValueError:
         raise ScenarioError(field, f"not a number or start:stop:step: {text!r}") from None
-    if not values:
+    if not parts:
         raise ScenarioError(field, "empty")
-    if not all(math.isfinite(v) for v in values):
+    if not all(math.isfinite(v) for v in parts):
         raise ScenarioError(field, f"must be finite, got {text!r}")
-    return np.array(values)
+    if ":" in t:
+        if len(parts) == 2 and default_step is not None:
+            parts.append(default_step)
+        if len(parts) != 3:
+            raise ScenarioError(field, f"expected start:stop:step, got {text!r}")
+        return _range(parts[0], parts[1], parts[2], field)
+    return np.array(parts)
 
 
 # --------------------------------------------------------------------------- command lines
@@ -568,6 +569,9 @@ def add_execution_options(p: argparse.ArgumentParser) -> None:
     where.add_argument("--dask", metavar="ADDRESS", default=None,
                        help="run the tasks on the dask.distributed scheduler at ADDRESS (tcp://host:8786)")  # fmt: skip
     p.add_argument("--fmu-dir", metavar="DIR", default=None, help="directory of the built FMUs (method cosim)")
+    p.add_argument("--extraction", choices=EXTRACTIONS, default=None,
+                   help="method cosim: the extractor's derivatives (default, ~10 ms a point) or step-map "
+                   "(the co-simulation step map, as towfmu.run; ~5x slower)")  # fmt: skip
     p.add_argument("--no-plot", action="store_true", help="do not write the PNG")
     p.add_argument("--quiet", action="store_true", help="no progress bar, no summary")
 
@@ -593,7 +597,10 @@ def run_cli(parser: argparse.ArgumentParser, argv: Optional[Sequence[str]],
             run: Callable[[argparse.Namespace], tuple[str, list[Path]]]) -> int:  # fmt: skip
     """Parse, run, report: ``error: <field>: <reason>`` on stderr with exit 2 for bad input, 1 for a
     failure to run; else the summary and the files written on stdout (unless --quiet), exit 0."""
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage errors (already reported on stderr) and --help
+        return int(exc.code or 0)
     try:
         summary, files = run(args)
     except ScenarioError as exc:

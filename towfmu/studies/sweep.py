@@ -65,6 +65,7 @@ class SweepResult:
     frequency: NDArray
     elapsed: float = 0.0
     executor: str = ""
+    extraction: str = "derivatives"
 
     def zero_crossings(self) -> list[list[dict[str, Any]]]:
         """Per curve, the sign changes of the degree along x by linear interpolation (as the
@@ -87,6 +88,7 @@ def run_sweep(
     method: Optional[str] = None,
     executor: Optional[Executor] = None,
     fmu_dir: Optional[Union[str, Path]] = None,
+    extraction: Optional[str] = None,
 ) -> SweepResult:
     """Evaluate a sweep (the spec's method unless overridden); identical results on every executor."""
     method = method or spec.method
@@ -95,7 +97,7 @@ def run_sweep(
     names = tuple(a.name for a in spec.series) + (spec.vary.name,)
     rows = [[*c.values(), x] for c in combos for x in spec.vary.values]
     pts = np.array(rows, dtype=float).reshape(len(rows), len(names))
-    mspec = ModelSpec.of(method, spec.base, None if fmu_dir is None else str(fmu_dir))
+    mspec = ModelSpec.of(method, spec.base, None if fmu_dir is None else str(fmu_dir), extraction or spec.extraction)
     size = CHUNK_POINTS[method]
     tasks = [(mspec, names, pts[s : s + size]) for s in range(0, len(pts), size)]
     own = executor is None
@@ -108,7 +110,8 @@ def run_sweep(
     shape = (len(combos), len(spec.vary))
     degree = np.concatenate([np.ravel(p[0]) for p in parts]).reshape(shape)
     freq = np.concatenate([np.ravel(p[1]) for p in parts]).reshape(shape)
-    return SweepResult(spec, method, combos, spec.vary.values, degree, freq, time.perf_counter() - t0, ex.description)
+    return SweepResult(spec, method, combos, spec.vary.values, degree, freq, time.perf_counter() - t0, ex.description,
+                       mspec.extraction)  # fmt: skip
 
 
 def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = True) -> list[Path]:
@@ -132,9 +135,11 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
         "spec": result.spec.source,
         "base": result.spec.base.source,
         "method": result.method,
-        "curves": [{"series": combo, "zero_crossings": zc, "max_degree": float(np.max(d)),
-                    "min_degree": float(np.min(d))}
-                   for combo, zc, d in zip(result.combinations, result.zero_crossings(), result.degree)],  # fmt: skip
+        "extraction": result.extraction if result.method == "cosim" else None,
+        "curves": [
+            {"series": combo, "zero_crossings": zc, "max_degree": float(np.max(d)), "min_degree": float(np.min(d))}
+            for combo, zc, d in zip(result.combinations, result.zero_crossings(), result.degree, strict=False)
+        ],  # fmt: skip
         "points": int(result.degree.size),
         "elapsed_s": result.elapsed,
         "executor": result.executor,
@@ -153,7 +158,7 @@ def describe_sweep(result: SweepResult) -> str:
     s = result.spec
     lines = [f"sweep {s.name}: degree of stability against {s.vary.name} ({len(s.vary)} values, "
              f"{len(result.combinations)} curve(s)); {result.method}, {result.elapsed:.2f} s on {result.executor}"]  # fmt: skip
-    for combo, zc, d in zip(result.combinations, result.zero_crossings(), result.degree):
+    for combo, zc, d in zip(result.combinations, result.zero_crossings(), result.degree, strict=False):
         label = ", ".join(f"{k} = {v:g}" for k, v in combo.items()) or "base"
         cross = "; ".join(f"{c['direction']} at {s.vary.name} = {c['value']:.5g}" for c in zc) or (
             "stable throughout" if np.all(d < 0) else "unstable throughout" if np.all(d > 0) else "no sign change"
@@ -184,7 +189,7 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
     out = output_dir(args, spec.name)
     with executor_from_args(args) as ex:
         try:
-            result = run_sweep(spec, method=args.method, executor=ex, fmu_dir=args.fmu_dir)  # type: ignore[arg-type]
+            result = run_sweep(spec, method=args.method, executor=ex, fmu_dir=args.fmu_dir, extraction=args.extraction)  # type: ignore[arg-type]
         except ImportError as exc:
             raise FmuMissingError(f"method: the co-simulation extractor is not available ({exc})") from None
     return describe_sweep(result), write_sweep(result, out, plot=not args.no_plot)
