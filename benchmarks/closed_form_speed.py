@@ -39,9 +39,7 @@ def random_points(n: int, seed: int) -> dict:
     rng = np.random.default_rng(seed)
 
     def scaled(ship: ShipData) -> dict:
-        return {
-            k: (v * rng.uniform(0.7, 1.3, n) if k in SCALED else v) for k, v in ship.coefficients().items()
-        }
+        return {k: (v * rng.uniform(0.7, 1.3, n) if k in SCALED else v) for k, v in ship.coefficients().items()}
 
     return {
         "leading": scaled(SLICE),

@@ -47,8 +47,10 @@ def main() -> int:
             t = statistics.median(r.wall_time for r in runs)
             rel = np.linalg.norm(runs[0].jacobian - A) / np.linalg.norm(A)
             ddos = abs(runs[0].degree_of_stability - np.linalg.eigvals(A).real.max())
-            print(f"   {method:<12} {t * 1e3:6.1f} ms   |J - A|_F/|A|_F = {rel:.2e}   "
-                  f"|degree difference| = {ddos:.2e}   (target < 50 ms, < 1e-6)")
+            print(
+                f"   {method:<12} {t * 1e3:6.1f} ms   |J - A|_F/|A|_F = {rel:.2e}   "
+                f"|degree difference| = {ddos:.2e}   (target < 50 ms, < 1e-6)"
+            )
             ok &= t < 0.05 and rel < 1e-6
     print("2. closed form, batched vs a plain loop:")
     ok &= closed_form_main(["--points", str(args.points), "--repeats", str(args.repeats)]) == 0

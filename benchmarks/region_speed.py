@@ -16,6 +16,7 @@
 from __future__ import annotations
 
 import argparse
+import statistics
 import time
 
 import numpy as np
@@ -89,20 +90,23 @@ def main() -> None:
     timings = {}
     for label, make in (("local pool (default)", lambda: ProcessExecutor(progress=False)),
                         ("inline (1 process)", lambda: InlineExecutor(progress=False))):  # fmt: skip
-        best = np.inf
+        runs = []
         for _ in range(3):
             t0 = time.perf_counter()
             with make() as ex:  # includes starting the pool
                 exact = find_region(spec, executor=ex)
-            best = min(best, time.perf_counter() - t0)
-        timings[label] = best
-        print(f"  ours, closed form, exact roots, {label:<22} {best:7.3f} s (best of 3), {exact.value.size} crossings")
+            runs.append(time.perf_counter() - t0)
+        timings[label] = statistics.median(runs)
+        print(
+            f"  ours, closed form, exact roots, {label:<22} {timings[label]:7.3f} s (median of 3), "
+            f"{exact.value.size} crossings"
+        )
     t0 = time.perf_counter()
     with ProcessExecutor(progress=False) as ex:
         grid = find_region(spec, root="grid", executor=ex)
     t_grid = time.perf_counter() - t0
     print(f"  ours, closed form, thesis grid interpolation            {t_grid:7.3f} s")
-    ours = min(timings.values())
+    ours = timings["local pool (default)"]
     verdict = "OK" if ours < 2.0 else "SLOWER THAN 2 s"
     print(f"  -> Figure 14 in {ours:.3f} s: {verdict}")
 

@@ -1,10 +1,10 @@
 """The unstable scenario from its .ssp in libcosim and in ecos, against towfmu's master stepping the same way.
 
 What is checked here is what towfmu.engines documents: libcosim steps like
-Jacobi(initial_propagation=True) sample for sample; ecos does too, with the
-sample offsets towfmu.engines.alignment gives (its first step runs with the
-FMUs' built-in initial values, and it samples the towline angle and rudder
-after refreshing them); Jacobi(initial_propagation=False) is neither.
+Jacobi(initial_propagation=True) sample for sample (to 1e-17: its step sizes
+are differences of floating-point times); ecos does too, bit for bit on the
+hull states, and samples the towline angle and rudder one exchange later;
+Jacobi(initial_propagation=False) is neither.
 """
 
 from __future__ import annotations
@@ -76,26 +76,37 @@ def test_libcosim_steps_like_jacobi_with_initial_propagation(unstable_ssp, refer
     assert max(diff.values()) > 0.0
 
 
-def test_ecos_steps_like_jacobi_with_initial_propagation_one_step_later(unstable_ssp, reference):
+HULL_STATES = ("y1", "y2", "psi1", "psi2", "v1", "v2", "r1", "r2")
+
+
+@pytest.mark.parametrize("psi1", [0.0, 0.01], ids=["from-rest", "turned"])
+def test_ecos_steps_like_jacobi_with_initial_propagation(psi1, fmu_dir, tmp_path):
     needs("ecos")
-    result = run_engine("ecos", unstable_ssp, STOP, STEP)
+    scenario = load_scenario(ROOT / "scenarios" / "unstable.json")
+    if psi1:
+        scenario = scenario.with_changes(initial={"psi1": psi1})
+    ssp = tmp_path / "case.ssp"
+    ssp.write_bytes(scenario_ssp_bytes(scenario, fmu_dir))
+    system, fmus = read_ssp(ssp)
+    reference = simulate(system, STOP, STEP, reference_algorithm("ecos"), 1, fmu_dir=fmus)
+    result = run_engine("ecos", ssp, STOP, STEP)
     assert result.completed, result.message
     assert len(result.time) == N + 1 and result.time[0] == 0.0
     np.testing.assert_allclose(result.time, reference.time, rtol=0, atol=1e-9)  # t += h: 3e-13 off at t = 20
-    lags = alignment("ecos", unstable_ssp)
-    assert lags, "ecos is not expected to match sample for sample"
+    # ecos applies the parameter set in initialisation mode; the hulls' outputs follow
+    # their start parameters there, so ecos propagates the scenario's initial state and
+    # its hull states are towfmu's, bit for bit, from any start.
+    for name in HULL_STATES:
+        np.testing.assert_array_equal(result.signals[name], reference.signals[name], err_msg=name)
+    # It samples the towline angle and rudder after refreshing them: towfmu's one sample later.
+    lags = alignment("ecos", ssp)
+    assert lags == {"delta": -1, "gamma": -1}
     diff = max_differences(reference, result, lags)
-    assert max(diff.values()) <= TOLERANCE, (lags, diff)
-    # without the offsets the runs differ at the level of the motion itself, and
-    # towfmu's Jacobi(initial_propagation=False) is not what ecos does either
+    assert max(diff.values()) == 0.0, diff
     assert max(max_differences(reference, result).values()) > 1e-6
-    system, fmus = read_ssp(unstable_ssp)
+    # towfmu's Jacobi(initial_propagation=False) is not what ecos does.
     no_propagation = simulate(system, STOP, STEP, Jacobi(initial_propagation=False), 1, fmu_dir=fmus)
     assert max(max_differences(no_propagation, result).values()) > 1e-6
-    if all(lag == 1 for lag in lags.values()):  # the FMUs fix their initial outputs on entering initialisation
-        # ecos' first step is force free: the hulls are still at their start after it
-        for name in lags:
-            assert result.signals[name][1] == result.signals[name][0] == reference.signals[name][0], name
 
 
 def test_engine_results_are_decimated_like_the_master(unstable_ssp):
@@ -154,7 +165,7 @@ def _ecos_binary(tmp_path: Path):
 
 
 def test_ecos_command_line_runs_the_ssp_with_libpython_preloaded(unstable_ssp, reference, tmp_path):
-    """The non-Python host recipe of docs/other_tools.md."""
+    """The non-Python host recipe of README.md ("A non-Python host")."""
     ecos, libpython = _ecos_binary(tmp_path)
     env = dict(os.environ, LD_PRELOAD=str(libpython), PYTHONHOME=sys.base_prefix)
     env.pop("PYTHONPATH", None)

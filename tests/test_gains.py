@@ -49,9 +49,7 @@ def test_appendix_g_poles_against_place_poles():
     A, B = plant_matrices(SLICE)
     K = place_single_input(A, B, np.array(APPENDIX_G_POLES))
     assert_close_to_reference(K, reference_gains(A, B, APPENDIX_G_POLES))
-    np.testing.assert_allclose(
-        np.sort(np.linalg.eigvals(A - np.outer(B, K)).real), sorted(APPENDIX_G_POLES), rtol=1e-9
-    )
+    np.testing.assert_allclose(np.sort(np.linalg.eigvals(A - np.outer(B, K)).real), sorted(APPENDIX_G_POLES), rtol=1e-9)
 
 
 @pytest.fixture(scope="module")
@@ -99,9 +97,7 @@ def test_batched_over_time_constants_and_ship_coefficients():
     rng = np.random.default_rng(11)
     n = 40
     names = ("m", "Iz", "Yv", "Yr", "Nv", "Nr", "Yvdot", "Yrdot", "Nvdot", "Nrdot", "Ydelta", "Ndelta")
-    ship = {
-        k: v * (1 + rng.uniform(-0.3, 0.3, n)) if k in names else v for k, v in SLICE.coefficients().items()
-    }
+    ship = {k: v * (1 + rng.uniform(-0.3, 0.3, n)) if k in names else v for k, v in SLICE.coefficients().items()}
     tc = rng.uniform(0.3, 3.0, n)
     K = pole_placement_gains(ship, tc)
     assert K.shape == (n, 4)

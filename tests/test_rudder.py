@@ -62,9 +62,7 @@ def test_cli_prints_the_coefficients(capsys):
     values = dict(line.split(" = ") for line in out.splitlines() if line.startswith(("Ydelta", "Ndelta")))
     assert round(float(values["Ydelta"]), 4) == 0.0103 and round(float(values["Ndelta"]), 4) == -0.0051
     coeffs = '{"m": 0.018078, "Yv": -0.07893, "Yr": -0.004044, "Nv": -0.016428, "Nr": -0.010332}'
-    assert (
-        main(["--coefficients", coeffs, "--radius", "3", "--rudder-angle-deg", "15", "--ratio", "-0.5"]) == 0
-    )
+    assert main(["--coefficients", coeffs, "--radius", "3", "--rudder-angle-deg", "15", "--ratio", "-0.5"]) == 0
     assert capsys.readouterr().out.splitlines()[1:] == out.splitlines()[1:]
 
 

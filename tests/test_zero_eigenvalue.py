@@ -28,13 +28,8 @@ def test_numeric_zero_eigenvalue_random_data():
     rng = np.random.default_rng(5)
     n = 200
     names = ("m", "Iz", "Yv", "Yr", "Nv", "Nr", "Yvdot", "Yrdot", "Nvdot", "Nrdot")
-    lead = {
-        k: v * (1 + rng.uniform(-0.3, 0.3, n)) if k in names else v for k, v in SLICE.coefficients().items()
-    }
-    trail = {
-        k: v * (1 + rng.uniform(-0.3, 0.3, n)) if k in names else v
-        for k, v in KAIMALINO.coefficients().items()
-    }
+    lead = {k: v * (1 + rng.uniform(-0.3, 0.3, n)) if k in names else v for k, v in SLICE.coefficients().items()}
+    trail = {k: v * (1 + rng.uniform(-0.3, 0.3, n)) if k in names else v for k, v in KAIMALINO.coefficients().items()}
     u = rng.uniform(0.5, 1.5, n)
     lead["u"] = trail["u"] = u
     args = (
@@ -76,9 +71,7 @@ def test_symbolic_unequal_speeds_gives_a_multiple_of_u1_minus_u2():
 
 def test_symbolic_matrix_agrees_with_the_numeric_one():
     P = symbolic_uncontrolled_matrix()
-    values = {
-        sp.Symbol(f"{k}1"): v for k, v in SLICE.coefficients().items() if k not in ("u", "Ydelta", "Ndelta")
-    }
+    values = {sp.Symbol(f"{k}1"): v for k, v in SLICE.coefficients().items() if k not in ("u", "Ydelta", "Ndelta")}
     values |= {sp.Symbol(f"{k}2"): v for k, v in KAIMALINO.coefficients().items() if k != "u"}
     values |= {
         sp.Symbol("T"): 0.005,

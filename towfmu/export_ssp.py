@@ -9,7 +9,7 @@ set "default"), its stop time and step size; see towfmu.ssp. Default output:
 <scenario name>.ssp in the current folder.
 
 Run it, e.g., in ecos: ``ecos simulate --path unstable.ssp --stepSize 0.01
---stopTime 200 --parameterSet default`` (see docs/other_tools.md), or in
+--stopTime 200 --parameterSet default`` (see README.md, "Using the FMUs and the SSP package in other tools"), or in
 libcosim through libcosimpy: ``CosimExecution.from_ssp_file("unstable.ssp", step_size=10_000_000)``.
 """
 

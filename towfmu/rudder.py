@@ -115,9 +115,7 @@ def rudder_coefficients_from_turning(
         raise ParameterError("ndelta_over_ydelta", f"must be a finite number, got {ratio!r}")
     lever = c["Nv"] - ratio * c["Yv"]  # Nv + 0.5 Yv in Appendix F
     if lever == 0.0:
-        raise ParameterError(
-            "ndelta_over_ydelta", "makes Nv - ratio*Yv zero: the rudder cannot turn the ship"
-        )
+        raise ParameterError("ndelta_over_ydelta", "makes Nv - ratio*Yv zero: the rudder cannot turn the ship")
     delta = -rudder_angle
     ydelta = c["u"] * _steady_turn_determinant(c) / (turning_radius * delta * lever)
     return ydelta, ratio * ydelta
@@ -178,9 +176,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         description="Ydelta, Ndelta from a steady turn of radius R at a rudder angle (thesis Appendix F).",
     )
     parser.add_argument("--ship", help=f"a named ship: {', '.join(SHIPS)}")
-    parser.add_argument(
-        "--coefficients", metavar="JSON", help="coefficients as a JSON object (override --ship)"
-    )
+    parser.add_argument("--coefficients", metavar="JSON", help="coefficients as a JSON object (override --ship)")
     parser.add_argument("--radius", metavar="R", help="turning radius [ship lengths], > 0")
     parser.add_argument("--rudder-angle-deg", metavar="DEG", help="rudder angle [degrees], in (0, 90)")
     parser.add_argument("--ratio", metavar="NDEL/YDEL", default="-0.5", help="Ndelta/Ydelta (default -0.5)")

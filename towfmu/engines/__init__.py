@@ -18,22 +18,17 @@ What each engine really does (measured on the towing pair, see tests/test_engine
   so the hulls integrate some steps with h one ulp short: differences of 1e-17 at
   t = 20, growing with the unstable motion.
 - ecos applies the SSP parameter set *inside* initialisation mode (after
-  fmi2EnterInitializationMode; FMI 2.0 allows that). If an FMU fixes its initial
-  outputs on entering initialisation mode (towfmu's hulls do: their states are set
-  from y_start, ... in enter_initialization_mode), ecos' initial propagation
-  carries the FMUs' built-in start values (hulls on the track), not the
-  scenario's: the hulls' first step runs with towline angle 0 and rudder 0. When
-  the hulls start at rest with psi = v = r = 0 (every bundled scenario) that step
-  is force free, the hulls stay put, and ecos then steps like
-  ``Jacobi(initial_propagation=True)`` one step later: its hull states at
-  t_(k+1) equal towfmu's at t_k, bit for bit. (From any other start the first
-  step differs and so does everything after it.) If the hulls' outputs follow
-  their start parameters in initialisation mode, ecos propagates the scenario's
-  initial values and its hull states equal towfmu's at the same t_k.
-  Either way ecos re-reads every FMU's outputs after setting its inputs, so its
-  towline angle and rudder at t_k are computed from the hulls at t_k, where
-  towfmu's Jacobi (and libcosim) record those computed from the hulls at
-  t_(k-1). Its times are t_(k+1) = t_k + h in floating point (3e-13 off at t = 20).
+  fmi2EnterInitializationMode; FMI 2.0 allows that). towfmu's hull outputs follow
+  their start parameters until initialisation ends, so ecos' initial propagation
+  carries the scenario's initial state and it steps like
+  ``Jacobi(initial_propagation=True)``: its hull states equal towfmu's at the same
+  t_k, bit for bit. (With FMUs that fix their outputs on entering initialisation
+  mode ecos would propagate their built-in start values instead; ``alignment``
+  probes the FMUs and handles that case too.) ecos re-reads every FMU's outputs
+  after setting its inputs, so its towline angle and rudder at t_k are computed
+  from the hulls at t_k, where towfmu's Jacobi (and libcosim) record those
+  computed from the hulls at t_(k-1): the same values one sample apart. Its times
+  are t_(k+1) = t_k + h in floating point (3e-13 off at t = 20).
 - ``Jacobi(initial_propagation=False)`` (the first step with every input, the
   feedthrough FMUs' too, at its start value) is neither: with the hulls starting
   at rest its hull states lag libcosim's by two steps.

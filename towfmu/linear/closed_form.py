@@ -336,9 +336,7 @@ def coupled_matrix_tc(
     """
     from towfmu.linear.gains import pole_placement_gains  # gains imports this module
 
-    return coupled_matrix(
-        leading, trailing, tension, length, xp1, xp2, pole_placement_gains(leading, time_constant)
-    )
+    return coupled_matrix(leading, trailing, tension, length, xp1, xp2, pole_placement_gains(leading, time_constant))
 
 
 def degree_of_stability(matrices: ArrayLike) -> NDArray[np.float64]:

@@ -125,9 +125,7 @@ def _mode(lam: complex, vec: NDArray, states: Sequence[str]) -> Mode:
     )
 
 
-def eigen_analysis(
-    matrix: ArrayLike, state_order: Sequence[str] = STATE_ORDER, tol: float = 1e-9
-) -> EigenAnalysis:
+def eigen_analysis(matrix: ArrayLike, state_order: Sequence[str] = STATE_ORDER, tol: float = 1e-9) -> EigenAnalysis:
     """Eigenvalues, degree of stability, verdict and modes of one square matrix (n, n).
 
     state_order: the n state names (default :data:`STATE_ORDER`, the 8x8 order); tol: the

@@ -8,8 +8,8 @@ arrays built once here (a :class:`Port` per group of variables).
 from __future__ import annotations
 
 import atexit
-import itertools
 import ctypes
+import itertools
 import shutil
 from dataclasses import dataclass
 from pathlib import Path

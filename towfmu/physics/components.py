@@ -16,7 +16,7 @@ import math
 from dataclasses import dataclass
 from typing import List, Optional, Sequence, Tuple
 
-from .descriptions import HULL_COEFFICIENTS, HULL_STATES, RATE_UNITS, RUDDER_COEFFICIENTS
+from .descriptions import HULL_COEFFICIENTS, HULL_STATES, RUDDER_COEFFICIENTS
 from .equations import LEADING, TRAILING, hull_coefficients, rudder_command, towline_sin_gamma
 from .integration import advance_hull, hull_rates, substep_count
 from .ships import KAIMALINO, SLICE, ShipData
