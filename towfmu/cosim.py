@@ -9,7 +9,7 @@ from typing import Callable, Optional
 from .errors import ScenarioError
 from .master import SimulationResult, simulate
 from .scenario import Scenario
-from .system import towing_pair
+from .system import SystemDescription, towing_pair
 
 
 def simulate_scenario(
@@ -19,10 +19,12 @@ def simulate_scenario(
     progress: Optional[Callable[[float, float], None]] = None,
     step_size: Optional[float] = None,
     output_interval: Optional[float] = None,
+    system: Optional[SystemDescription] = None,
 ) -> SimulationResult:
     """Co-simulate a scenario with its master algorithm (or `algorithm`), its step (or
     `step_size`) and its output interval (or `output_interval`), which must be a whole
-    number of steps."""
+    number of steps. `system` (default towing_pair(scenario)) is what runs, e.g. the
+    one read from an SSP package."""
     sim = scenario.simulation
     h = step_size or sim.step_size
     interval = output_interval or sim.output_interval
@@ -30,5 +32,11 @@ def simulate_scenario(
     if every < 1 or not math.isclose(every * h, interval, rel_tol=1e-9):
         raise ScenarioError("simulation.output_interval", f"{interval:g} is not a whole number of steps {h:g}")
     return simulate(
-        towing_pair(scenario), sim.stop_time, h, algorithm or sim.master, every, fmu_dir=fmu_dir, progress=progress
+        system or towing_pair(scenario),
+        sim.stop_time,
+        h,
+        algorithm or sim.master,
+        every,
+        fmu_dir=fmu_dir,
+        progress=progress,
     )

@@ -64,7 +64,12 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog="Example: python -m towfmu.run scenarios/stable.json --stop-time 50 --out results/short",
     )
-    p.add_argument("scenario", metavar="SCENARIO", help="scenario JSON file (e.g. scenarios/stable.json)")
+    p.add_argument(
+        "scenario", metavar="SCENARIO",
+        help="scenario JSON file (e.g. scenarios/stable.json), or an SSP package of the towing pair "
+        "(e.g. fmus/unstable.ssp, written by build_fmus.py or python -m towfmu.export_ssp), which then runs "
+        "its own system description and FMUs",
+    )  # fmt: skip
     p.add_argument(
         "--out", metavar="DIR", type=Path, default=None,
         help="output directory (default: results/<scenario name>/); created if missing, files overwritten",
@@ -106,9 +111,12 @@ def load_with_overrides(path: str | Path, args: argparse.Namespace) -> Scenario:
     """
     given = {dest: getattr(args, dest, None) for dest in OVERRIDES}
     given = {k: v for k, v in given.items() if v is not None}
-    if not given:
+    if Path(path).suffix == ".ssp":
+        scenario = _scenario_from_ssp(Path(path), args)
+    elif not given:
         return load_scenario(path)
-    scenario = read_scenario_json(path)
+    else:
+        scenario = read_scenario_json(path)
     if isinstance(scenario, dict):
         for dest, value in given.items():
             section, key, _ = OVERRIDES[dest]
@@ -124,6 +132,30 @@ def load_with_overrides(path: str | Path, args: argparse.Namespace) -> Scenario:
         raise
 
 
+def _scenario_from_ssp(path: Path, args: argparse.Namespace) -> dict:
+    """The scenario dict of an SSP package of the towing pair; the package's own
+    system (its SSD: components, connections, parameters) is kept in args.system
+    and is what runs."""
+    from towfmu.ssp import SspError, read_ssp, read_ssp_experiment
+    from towfmu.system import pair_scenario_source
+
+    if not path.exists():
+        raise ScenarioError(str(path), "no such file")
+    try:
+        system, fmu_dir = read_ssp(path)
+        experiment = read_ssp_experiment(path)
+        step = float(experiment.get("stepSize", 0.01))
+        stop = float(experiment.get("stopTime", 200.0)) - float(experiment.get("startTime", 0.0))
+        source = pair_scenario_source(system, stop, step)
+    except (SspError, ValueError, KeyError) as exc:
+        raise ScenarioError(str(path), f"not an SSP package of the towing pair: {exc}") from None
+    every = max(1, round(0.1 / step))  # record about every 0.1 time units
+    source["simulation"]["output_interval"] = every * step
+    source["description"] = f"SSP package {path.name}"
+    args.system, args.ssp_fmu_dir = system, fmu_dir
+    return source
+
+
 def _load_master() -> Callable[..., Any]:
     """The co-simulation entry point (imported late: it loads fmpy and may be absent)."""
     from towfmu.cosim import simulate_scenario
@@ -136,7 +168,7 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
     if args.no_linearize:
         return None
     try:
-        report = stability_report(scenario, args.linearize, fmu_dir=args.fmu_dir)
+        report = stability_report(scenario, args.linearize, **_system_options(args))
         write_linear_json(report, out_dir / "linear.json")
     except FmuMissingError as exc:
         hint = "" if "build_fmus" in str(exc) else " (run python build_fmus.py to build the FMUs)"
@@ -150,6 +182,14 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
         return EXIT_FAILED
     print(report.format())
     return None
+
+
+def _system_options(args: argparse.Namespace) -> dict[str, Any]:
+    """fmu_dir (and, for an SSP package, its own system) for the master and the extractor."""
+    system = getattr(args, "system", None)
+    if system is None:
+        return {"fmu_dir": args.fmu_dir}
+    return {"fmu_dir": args.ssp_fmu_dir, "system": system}
 
 
 def _err(message: str) -> None:
@@ -209,7 +249,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     sim = scenario.simulation
     try:
         with ProgressBar(sim.stop_time, enabled=not args.quiet, desc=scenario.name) as bar:
-            result = simulate(scenario, fmu_dir=args.fmu_dir, algorithm=sim.master, progress=bar)
+            result = simulate(scenario, progress=bar, algorithm=sim.master, **_system_options(args))
     except FmuMissingError as exc:
         hint = "" if "build_fmus" in str(exc) else " (run python build_fmus.py to build the FMUs)"
         _err(f"{exc}{hint}")

@@ -104,16 +104,21 @@ def analytic_jacobian(scenario: Scenario) -> np.ndarray:
     )
 
 
-def stability_report(scenario: Scenario, method: str = "both", fmu_dir: Optional[Path] = None) -> StabilityReport:
-    """Linearise the scenario by `method` in LINEARIZE_CHOICES and judge it."""
+def stability_report(
+    scenario: Scenario, method: str = "both", fmu_dir: Optional[Path] = None, system=None
+) -> StabilityReport:
+    """Linearise the scenario by `method` in LINEARIZE_CHOICES and judge it; the
+    co-simulation is `system` (default towing_pair(scenario))."""
     if method not in LINEARIZE_CHOICES:
         raise ValueError(f"--linearize must be one of {', '.join(LINEARIZE_CHOICES)}, not {method!r}")
     A = analytic_jacobian(scenario) if method in ("analytic", "both") else None
     extraction = None
     if method in ("cosim", "both"):
-        from .extract import linearize_scenario
+        from .extract import Linearizer
+        from .system import towing_pair
 
-        extraction = linearize_scenario(scenario, fmu_dir=fmu_dir)
+        with Linearizer(system or towing_pair(scenario), fmu_dir) as lin:
+            extraction = lin.linearize()
         J = extraction.jacobian
         analysis = extraction.analysis
     else:

@@ -161,3 +161,50 @@ def towing_pair(scenario: Scenario, gains: Optional[Sequence[float]] = None) -> 
     }
     guard = Guard("towline", "sin_gamma", 1.0, "towline angle past 90 degrees (|sin gamma| >= 1)")
     return SystemDescription(comps, PAIR_CONNECTIONS, dict(PAIR_SIGNALS), (guard,), name=scenario.name)
+
+
+def pair_scenario_source(system: SystemDescription, stop_time: float, step_size: float) -> Dict[str, object]:
+    """The scenario (as a JSON-like dict for towfmu.scenario.parse_scenario) whose
+    towing_pair() is `system`: the inverse of towing_pair, for a system read from
+    an SSP package. Raises ValueError if the system is not the towing pair or its
+    parameters disagree (the attachments are given to both a hull and the towline)."""
+    names = {"leading": "LeadingHull", "trailing": "TrailingHull", "towline": "Towline", "controller": "Controller"}
+    for inst, fmu in names.items():
+        if inst not in system.components or system.components[inst].fmu != fmu:
+            raise ValueError(f"not the towing pair: no instance {inst!r} of {fmu}")
+    p = {inst: dict(system.components[inst].parameters) for inst in names}
+
+    def ship(inst: str, rudder: bool) -> Dict[str, float]:
+        keys = list(HULL_COEFFICIENTS) + (["Ydelta", "Ndelta"] if rudder else [])
+        missing = [k for k in keys if k not in p[inst]]
+        if missing:
+            raise ValueError(f"{inst}: parameters {missing} are not set")
+        return {k: p[inst][k] for k in keys}
+
+    tow, ctl = p["towline"], p["controller"]
+    for hull, key in (("leading", "xp1"), ("trailing", "xp2")):
+        if hull_value := p[hull].get("attachment"):
+            if key in tow and tow[key] != hull_value:
+                raise ValueError(f"{hull}.attachment = {hull_value} but towline.{key} = {tow[key]}")
+    initial = {
+        f"{state}{index}": p[inst][f"{state}_start"]
+        for inst, index in (("leading", "1"), ("trailing", "2"))
+        for state in ("v", "r", "psi", "y")
+        if f"{state}_start" in p[inst]
+    }
+    return {
+        "name": system.name,
+        "ships": {"leading": ship("leading", True), "trailing": ship("trailing", False)},
+        "towline": {
+            "tension": tow["tension_parameter"],
+            "length": tow["length"],
+            "attachment_leading": tow["xp1"],
+            "attachment_trailing": tow["xp2"],
+        },
+        "controller": {
+            "gains": {k: ctl[k] for k in ("k_psi", "k_v", "k_r", "k_y")},
+            "rudder_limit": ctl.get("rudder_limit", 0.4),
+        },
+        "initial": initial,
+        "simulation": {"stop_time": stop_time, "step_size": step_size, "output_interval": step_size},
+    }
