@@ -55,7 +55,9 @@ def test_package_that_is_not_the_towing_pair_is_refused(package, tmp_path, capsy
         for item in src.infolist():
             data = src.read(item.filename)
             if item.filename == "SystemStructure.ssd":
-                data = data.replace(b'name="towline"', b'name="rope"').replace(b'component="towline"', b'component="rope"')
+                data = data.replace(b'name="towline"', b'name="rope"').replace(
+                    b'component="towline"', b'component="rope"'
+                )
             dst.writestr(item, data)
     code = main([str(broken), "--out", str(tmp_path / "o")])
     err = capsys.readouterr().err

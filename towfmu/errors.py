@@ -6,20 +6,17 @@ caller (the command line, a test) can tell an expected failure from a bug.
 
 from __future__ import annotations
 
-__all__ = ["FmuMissingError", "ScenarioError", "SimulationError", "TowfmuError"]
+__all__ = ["FieldError", "FmuMissingError", "ParameterError", "ScenarioError", "SimulationError", "TowfmuError"]
 
 
 class TowfmuError(Exception):
     """Base class of the errors towfmu raises on purpose."""
 
 
-class ScenarioError(TowfmuError, ValueError):
-    """A scenario (file, dict or command-line override) is invalid.
-
-    ``field`` is the dotted path of the offending entry (``towline.length``,
-    ``ships.leading.Yv``, ``simulation``), ``reason`` says what is wrong with
-    it; ``str(error)`` is ``"<field>: <reason>"``.
-    """
+class FieldError(TowfmuError, ValueError):
+    """An input is invalid: ``field`` is its dotted path (``towline.length``,
+    ``ships.leading.Yv``), ``reason`` what is wrong with it; ``str(error)`` is
+    ``"<field>: <reason>"``."""
 
     def __init__(self, field: str, reason: str) -> None:
         super().__init__(field, reason)
@@ -28,6 +25,14 @@ class ScenarioError(TowfmuError, ValueError):
 
     def __str__(self) -> str:
         return f"{self.field}: {self.reason}"
+
+
+class ScenarioError(FieldError):
+    """A scenario (file, dict or command-line override) or a study spec is invalid."""
+
+
+class ParameterError(FieldError):
+    """An input of the linear model (towfmu.linear, towfmu.criteria) is invalid."""
 
 
 class FmuMissingError(TowfmuError):

@@ -48,7 +48,6 @@ are rejected at every level with a "did you mean" suggestion.
 from __future__ import annotations
 
 import dataclasses
-import difflib
 import json
 import math
 import re
@@ -65,6 +64,11 @@ from towfmu.physics.ships import (
     SHIPS,
     ShipData,
 )
+from towfmu.validation import check_object as _check_object
+from towfmu.validation import join as _join
+from towfmu.validation import number as _number
+from towfmu.validation import suggest as _suggest
+from towfmu.validation import type_name as _type_name
 
 __all__ = [
     "GAIN_NAMES",
@@ -261,60 +265,6 @@ def loads_scenario_json(text: str, where: str = "<string>") -> Any:
 
 
 # --------------------------------------------------------------------------- helpers
-
-
-def _join(path: str, key: str) -> str:
-    return f"{path}.{key}" if path else key
-
-
-def _type_name(value: Any) -> str:
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, (int, float)):
-        return "a number"
-    if isinstance(value, str):
-        return "a string"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, dict):
-        return "an object"
-    return type(value).__name__
-
-
-def _suggest(word: str, choices: tuple[str, ...] | list[str], cutoff: float = 0.6) -> str | None:
-    """The choice closest to ``word`` (case-insensitively), if any is close enough."""
-    lower = {c.lower(): c for c in choices}
-    if word.lower() in lower:
-        return lower[word.lower()]
-    close = difflib.get_close_matches(word.lower(), list(lower), n=1, cutoff=cutoff)
-    return lower[close[0]] if close else None
-
-
-def _check_object(value: Any, path: str, allowed: tuple[str, ...]) -> Mapping[str, Any]:
-    """Check that ``value`` is a JSON object with only ``allowed`` keys."""
-    if not isinstance(value, Mapping):
-        raise ScenarioError(path or "scenario", f"expected an object, got {_type_name(value)}")
-    for key in getattr(value, "duplicates", ()):
-        raise ScenarioError(_join(path, key), "given more than once")
-    for key in value:
-        if not isinstance(key, str):
-            raise ScenarioError(path or "scenario", f"keys must be strings, got {key!r}")
-        if key not in allowed:
-            close = _suggest(key, allowed)
-            hint = f"; did you mean {close!r}?" if close else f"; expected one of {', '.join(allowed)}"
-            raise ScenarioError(_join(path, key), f"unknown key{hint}")
-    return value
-
-
-def _number(value: Any, path: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(path, f"expected a number, got {_type_name(value)}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ScenarioError(path, f"must be finite, got {x}")
-    return x
 
 
 def _get_number(obj: Mapping[str, Any], key: str, path: str, default: float | None = None) -> float:

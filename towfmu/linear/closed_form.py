@@ -31,7 +31,7 @@ from typing import NamedTuple, Union
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from towfmu.errors import TowfmuError
+from towfmu.errors import ParameterError
 from towfmu.physics.ships import HULL_COEFFICIENT_NAMES, RUDDER_COEFFICIENT_NAMES, ShipData
 
 __all__ = [
@@ -60,18 +60,6 @@ GAIN_ORDER = ("k_psi", "k_v", "k_r", "k_y")
 
 #: A ship given as data or as a mapping coefficient name -> (array of) values.
 ShipLike = Union[ShipData, Mapping]
-
-
-class ParameterError(TowfmuError, ValueError):
-    """An input of the linear model is invalid; ``str(error)`` is ``"<field>: <reason>"``."""
-
-    def __init__(self, field: str, reason: str) -> None:
-        super().__init__(field, reason)
-        self.field = field
-        self.reason = reason
-
-    def __str__(self) -> str:
-        return f"{self.field}: {self.reason}"
 
 
 def ship_arrays(ship: ShipLike, *, require_rudder: bool = False) -> dict[str, NDArray[np.float64]]:

@@ -40,7 +40,6 @@ from __future__ import annotations
 
 import argparse
 import copy
-import difflib
 import math
 import re
 import sys
@@ -56,6 +55,9 @@ from numpy.typing import NDArray
 from towfmu.errors import FmuMissingError, ScenarioError, TowfmuError
 from towfmu.scenario import Scenario, check_gains, parse_scenario, read_scenario_json
 from towfmu.studies.parameters import EXTRACTIONS, METHODS, AnalyticModel, Parameter, parameter
+from towfmu.validation import check_object
+from towfmu.validation import number as _number
+from towfmu.validation import type_name as _type_name
 
 __all__ = [
     "EXIT_FAILED",
@@ -162,6 +164,10 @@ class RegionSpec(_SpecBase):
 Spec = Union[SweepSpec, RegionSpec]
 
 
+def _check_object(value: Any, path: str, allowed: Sequence[str]) -> Mapping[str, Any]:
+    return check_object(value, path, allowed, root="spec")
+
+
 def _combinations(axes: Sequence[Axis]) -> list[dict[str, float]]:
     if not axes:
         return [{}]
@@ -170,44 +176,6 @@ def _combinations(axes: Sequence[Axis]) -> list[dict[str, float]]:
 
 
 # --------------------------------------------------------------------------- helpers
-
-
-def _type_name(value: Any) -> str:
-    if value is None:
-        return "null"
-    if isinstance(value, bool):
-        return "a boolean"
-    if isinstance(value, (int, float)):
-        return "a number"
-    if isinstance(value, str):
-        return "a string"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, Mapping):
-        return "an object"
-    return type(value).__name__
-
-
-def _check_object(value: Any, path: str, allowed: Sequence[str]) -> Mapping[str, Any]:
-    if not isinstance(value, Mapping):
-        raise ScenarioError(path or "spec", f"expected an object, got {_type_name(value)}")
-    for key in getattr(value, "duplicates", ()):
-        raise ScenarioError(f"{path}.{key}" if path else key, "given more than once")
-    for key in value:
-        if key not in allowed:
-            close = difflib.get_close_matches(str(key), list(allowed), n=1, cutoff=0.6)
-            hint = f"did you mean {close[0]!r}?" if close else f"expected one of {', '.join(allowed)}"
-            raise ScenarioError(f"{path}.{key}" if path else str(key), f"unknown key; {hint}")
-    return value
-
-
-def _number(value: Any, path: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise ScenarioError(path, f"expected a number, got {_type_name(value)}")
-    x = float(value)
-    if not math.isfinite(x):
-        raise ScenarioError(path, f"must be finite, got {x}")
-    return x
 
 
 def _choice(obj: Mapping[str, Any], key: str, choices: Sequence[str], default: str) -> str:
