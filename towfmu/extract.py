@@ -8,11 +8,12 @@ Two constructions, both through the master and the four FMUs:
 
 ``step-map`` (default): the step map Phi(h) = dx(h)/dx(0) of ONE macro step
   of the master (second-order coupling by default), by central differences
-  over the eight hull states, at two step sizes h and h/2. A_h = logm(Phi(h))/h
+  over the eight hull states, at step sizes h, h/2 and h/4. A_h = logm(Phi(h))/h
   differs from the Jacobian J by the coupling error, O(h^2) for the
   second-order coupling; Richardson extrapolation (4 A_{h/2} - A_h)/3 removes
-  that term. With h = 1e-3 the remaining error is O(h^3) ~ 1e-9 relative, and
-  ||A_{h/2} - A_h||/3 is reported as the error estimate.
+  that term. With h = 1e-3 the remaining error is O(h^3), ~1e-10 to 1e-8
+  relative. The result is the extrapolation from h/2 and h/4; its distance from
+  the one from h and h/2 is reported as the error estimate.
 ``derivatives``: no time passes; at each perturbed state the master runs the
   Gauss-Seidel exchange (hulls -> towline -> controller -> hulls) and reads
   the hulls' derivative outputs v_dot, r_dot, psi_dot, y_dot. Central
@@ -269,9 +270,11 @@ class Linearizer:
                 def flow_log(e: float, h: float) -> np.ndarray:
                     return logm(self._central(lambda st: self._flow(st, h, algo), prepared, e)).real / h
 
-                a_h, a_h2 = flow_log(eps, step_size), flow_log(eps, step_size / 2)
-                J = (4 * a_h2 - a_h) / 3
-                err = float(np.linalg.norm(a_h2 - a_h) / 3)
+                a_h, a_h2, a_h4 = (flow_log(eps, step_size / k) for k in (1, 2, 4))
+                coarse, J = (4 * a_h2 - a_h) / 3, (4 * a_h4 - a_h2) / 3
+                # The finer extrapolation is kept; its difference from the coarser one
+                # bounds its error (the remaining terms shrink at least 4x per halving).
+                err = float(np.linalg.norm(J - coarse))
                 J_check = flow_log(big, step_size)
                 # Compare like with like: the check has no extrapolation, so compare with a_h.
                 J_check = J + (J_check - a_h)
