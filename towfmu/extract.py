@@ -107,7 +107,7 @@ class Linearizer:
         if missing:
             self.execution.close()
             raise ValueError(f"the system has no hull states {missing}: it is not the towing pair")
-        self._owned: List[object] = []
+        self._owned: List[tuple] = []  # (instance, FMU state) to free
         self._ports: Dict[tuple, Dict[str, float]] = {}
         self._port_objs = {}
         for inst_name in ("leading", "trailing"):
@@ -138,7 +138,7 @@ class Linearizer:
         self._free_prepared()
         self._initialize_at(x0, overrides)
         base = {name: inst.get_state() for name, inst in ex.instances.items()}
-        self._owned = list(base.values())
+        self._owned = [(ex.instances[name], state) for name, state in base.items()]
         prepared: Dict[tuple, Dict[str, object]] = {("base",): base}
         for eps in eps_list:
             for j, name in enumerate(STATE_ORDER):
@@ -153,7 +153,7 @@ class Linearizer:
                     inst.setup(0.0, params)
                     inst.exit_initialization()
                     state = inst.get_state()
-                    self._owned.append(state)
+                    self._owned.append((inst, state))
                     prepared[(eps, j, sign)] = {**base, inst_name: state}
         return prepared
 
@@ -170,15 +170,10 @@ class Linearizer:
         self.execution.initialize(0.0, changes)
 
     def _free_prepared(self) -> None:
-        for state in getattr(self, "_owned", ()):
-            # Each state belongs to the instance that made it; free it there.
-            for inst in self.execution.instances.values():
-                try:
-                    inst.free_state(state)
-                    break
-                except Exception:
-                    continue
-        self._owned = []
+        """Free every saved FMU state, each by the instance that made it."""
+        owned, self._owned = getattr(self, "_owned", []), []
+        for inst, state in owned:
+            inst.free_state(state)
 
     def _restore(self, states: Mapping[str, object]) -> None:
         for name, inst in self.execution.instances.items():
