@@ -40,7 +40,7 @@ def master_run(ex: Execution, algorithm, step: float) -> tuple[float, object]:
 
 
 def floor_run(ex: Execution, step: float) -> float:
-    """The same FMI calls as Gauss-Seidel, written out by hand."""
+    """The same FMI calls as Gauss-Seidel, written out by hand on fmpy's fmi2* functions."""
     ex.initialize()
     n = ex.coupling.nodes
     lead, trail, tow, ctl = (n[k] for k in ("leading", "trailing", "towline", "controller"))
@@ -58,28 +58,35 @@ def floor_run(ex: Execution, step: float) -> float:
     l_g, l_t, l_d = (l_names.index(k) for k in ("gamma", "tension", "delta"))
     t_g, t_t = (t_names.index(k) for k in ("gamma", "tension"))
     cd = ctl.outputs.names.index("delta")
+    # fmpy's own FMI 2 functions, called directly with the prebuilt arrays.
+    get_l, get_t, get_w, get_c = (i.fmu.fmi2GetReal for i in (li, ti, wi, ci))
+    set_l, set_t, set_w, set_c = (i.fmu.fmi2SetReal for i in (li, ti, wi, ci))
+    step_l, step_t, step_w, step_c = (i.fmu.fmi2DoStep for i in (li, ti, wi, ci))
+    cl, ct, cw, cc = (i.component for i in (li, ti, wi, ci))
+    lop, top, wop, cop = lead.outputs, trail.outputs, tow.outputs, ctl.outputs
+    lip, tip, wip, cip = lead.inputs, trail.inputs, tow.inputs, ctl.inputs
     steps = int(round(STOP / step))
     t0 = time.perf_counter()
     t = 0.0
     for k in range(steps + 1):
-        li.read(lead.outputs)
-        ti.read(trail.outputs)
+        get_l(cl, lop.vr, lop.n, lo)
+        get_t(ct, top.vr, top.n, to)
         win[w_slots[0]], win[w_slots[1]], win[w_slots[2]], win[w_slots[3]] = lo[ly], lo[lpsi], to[ty], to[tpsi]
-        wi.write(tow.inputs)
-        wi.read(tow.outputs)
+        set_w(cw, wip.vr, wip.n, win)
+        get_w(cw, wop.vr, wop.n, wo)
         cin[c_slots[0]], cin[c_slots[1]], cin[c_slots[2]], cin[c_slots[3]] = lo[lpsi], lo[lv], lo[lr], lo[ly]
-        ci.write(ctl.inputs)
-        ci.read(ctl.outputs)
+        set_c(cc, cip.vr, cip.n, cin)
+        get_c(cc, cop.vr, cop.n, co)
         lin[l_g], lin[l_t], lin[l_d] = wo[wg], wo[wt], co[cd]
         tin[t_g], tin[t_t] = wo[wg], wo[wt]
-        li.write(lead.inputs)
-        ti.write(trail.inputs)
+        set_l(cl, lip.vr, lip.n, lin)
+        set_t(ct, tip.vr, tip.n, tin)
         if k == steps:
             break
-        li.do_step(t, step)
-        ti.do_step(t, step)
-        wi.do_step(t, step)
-        ci.do_step(t, step)
+        step_l(cl, t, step, 1)
+        step_t(ct, t, step, 1)
+        step_w(cw, t, step, 1)
+        step_c(cc, t, step, 1)
         t = (k + 1) * step
     return time.perf_counter() - t0
 
