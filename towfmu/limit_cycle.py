@@ -9,7 +9,11 @@ scenario's T, l, xp and rudder limit (:func:`towfmu.nonlinear.hopf_diagram`): th
 small and a large initial offset y1(0) (``--starts``, default 0.01 and 0.5 l) at each TC, written
 to ``DIR/hopf.csv`` and ``DIR/hopf.png`` (``--out DIR``, default ``results/limit_cycle/<name>/``);
 ``--edges TC,...`` adds the basin edge (the largest y1(0) that returns, by bisection with the
-monolithic reference, and the unstable cycle the motion lingers on there) at those TC.
+monolithic reference, and the unstable cycle the motion lingers on there) at those TC
+(``DIR/hopf_edges.csv``).
+
+``--tension``, ``--length``, ``--xp1``, ``--xp2`` and ``--rudder-limit`` override the scenario's
+(the name becomes e.g. ``unstable_l4_xp1-0_xp2-0.25``).
 
 Bad input is one line ``error: <field>: <reason>`` on stderr and exit status 2; a failure to run
 (FMUs not built, ...) exit status 1.
@@ -38,9 +42,10 @@ from towfmu.nonlinear import (
     hopf_diagram,
     limit_cycle,
     plot_hopf,
+    write_edges_csv,
     write_hopf_csv,
 )
-from towfmu.scenario import STATE_NAMES, load_scenario
+from towfmu.scenario import STATE_NAMES, Controller, Scenario, load_scenario
 from towfmu.studies.spec import StudyArgumentParser, run_cli
 
 __all__ = ["main", "parse_tc"]
@@ -116,6 +121,9 @@ def build_parser() -> argparse.ArgumentParser:
         description="Nonlinear analysis of the loss of stability: limit cycle, divergence, Hopf diagram in TC.",
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario JSON file")
+    for opt, what in (("tension", "T"), ("length", "l"), ("xp1", "xp1"), ("xp2", "xp2"), ("rudder-limit", "rad")):
+        p.add_argument(f"--{opt}", metavar=what.upper() if opt != "rudder-limit" else "R", default=None,
+                       help=f"override the scenario's {opt.replace('-', ' ')}")  # fmt: skip
     p.add_argument("--tc", metavar="A:B:N", default=None,
                    help="Hopf diagram: N values of TC from A to B (or a,b,c) at the scenario's T, l, xp")  # fmt: skip
     p.add_argument("--stop-time", metavar="T", default=None,
@@ -129,9 +137,11 @@ def build_parser() -> argparse.ArgumentParser:
                    help="--tc: also find the basin edge (largest y1(0) that returns) at these TC "
                    "(bisection with the monolithic reference, ~10-45 s each)")  # fmt: skip
     p.add_argument("--engine", choices=("cosim", "reference"), default="cosim",
-                   help="cosim: the FMUs, second-order master (default); reference: the monolithic solve_ivp")  # fmt: skip
+                   help="cosim: the FMUs, second-order master (default); "
+                   "reference: the monolithic solve_ivp")  # fmt: skip
     p.add_argument("--tolerance", metavar="TOL", default=None,
-                   help=f"relative envelope change per period counted as flat (default {DEFAULT_TOLERANCE:g})")  # fmt: skip
+                   help="relative envelope change per period counted as flat "
+                   f"(default {DEFAULT_TOLERANCE:g})")  # fmt: skip
     p.add_argument("--signal", choices=STATE_NAMES, default="y2", help="the signal whose envelope is fitted")
     p.add_argument("--workers", metavar="N", default=None,
                    help="--tc: local worker processes (default: the number of CPUs; 1: in this process)")  # fmt: skip
@@ -144,8 +154,38 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _overrides(scenario: Scenario, args: argparse.Namespace) -> Scenario:
+    """The scenario with --tension, --length, --xp1, --xp2, --rudder-limit applied (re-validated)."""
+    changes: dict = {}
+    tags = []
+    for opt, key, tag in (("tension", "tension", "T"), ("length", "length", "l"), ("xp1", "attachment_leading", "xp1-"),
+                          ("xp2", "attachment_trailing", "xp2-")):  # fmt: skip
+        text = getattr(args, opt)
+        if text is not None:
+            changes[key] = _number(text, f"--{opt}")
+            tags.append(f"{tag}{changes[key]:g}")
+    if args.rudder_limit is not None:
+        c = scenario.controller
+        lim = _positive(args.rudder_limit, "--rudder-limit")
+        changes["controller"] = Controller(time_constant=c.time_constant, gains=c.gains, rudder_limit=lim)
+        tags.append(f"rudder{lim:g}")
+    if not changes:
+        return scenario
+    return scenario.with_changes(name="_".join([scenario.name, *tags]), **changes)
+
+
+def _number(text: str, field: str) -> float:
+    try:
+        x = float(text)
+    except ValueError:
+        raise ScenarioError(field, f"not a number: {text!r}") from None
+    if not math.isfinite(x):
+        raise ScenarioError(field, f"must be finite, got {text!r}")
+    return x
+
+
 def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
-    scenario = load_scenario(args.scenario)
+    scenario = _overrides(load_scenario(args.scenario), args)
     options: dict = {"engine": args.engine, "signal": args.signal}
     if args.fmu_dir is not None:
         options["fmu_dir"] = args.fmu_dir
@@ -199,6 +239,8 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
                          edge_options={"signal": args.signal}, **options)  # fmt: skip
     out_dir = args.out if args.out is not None else Path("results") / "limit_cycle" / scenario.name
     files = [write_hopf_csv(d, out_dir / "hopf.csv")]
+    if d.edges:
+        files.append(write_edges_csv(d, out_dir / "hopf_edges.csv"))
     if not args.no_plot:
         files.append(plot_hopf(d, out_dir / "hopf.png"))
     return d.summary(), files

@@ -13,7 +13,9 @@ constant TC grows, a Hopf bifurcation. This module says *how*, from the nonlinea
   (the envelope drifts by less than the tolerance per period but does not settle: too close to the
   Hopf point to tell a slow decay from a cycle in the time run; the verdict says so).
 * :func:`limit_cycle` co-simulates a scenario (second-order master, step 0.04 by default) and extends
-  the run while the envelope is still changing, up to a cap; it returns the verdict with the linear
+  the run while the envelope is still changing, up to a cap; a cycle is checked for stability
+  (perturbations of its final state must die out: near a subcritical Hopf point the motion can
+  linger for 10^4 time units on the *unstable* cycle); it returns the verdict with the linear
   prediction (critical eigenvalue, its period 2 pi / Im) and the normal-form prediction.
 * :func:`hopf_points` finds the critical TC (brentq on the degree of stability of the closed-form
   8x8) and, at each, the first Lyapunov coefficient l1 of the smooth vector field (Kuznetsov's
@@ -21,9 +23,12 @@ constant TC grows, a Hopf bifurcation. This module says *how*, from the nonlinea
   l1 < 0 is a *supercritical* Hopf (a stable cycle grows from zero amplitude, ~ sqrt(TC - TC_crit),
   above TC_crit), l1 > 0 a *subcritical* one (an *unstable* cycle exists below TC_crit: the edge of
   the basin of straight-line towing, which shrinks to zero at TC_crit; above it the motion grows).
+* :func:`basin_edge` bisects on the initial offset y1(0) for the largest start that returns to
+  straight-line towing, and measures the unstable cycle the motion lingers on near that edge.
 * :func:`hopf_diagram` runs :func:`limit_cycle` across TC from a small and a large initial offset
-  (in parallel through :mod:`towfmu.studies.executors`), with the normal-form branch to compare;
-  :func:`write_hopf_csv` and :func:`plot_hopf` write the table and the figure.
+  (in parallel through :mod:`towfmu.studies.executors`), optionally with basin edges, and the
+  normal-form branch to compare; :func:`write_hopf_csv`, :func:`write_edges_csv` and
+  :func:`plot_hopf` write the tables and the figure.
 
 Units: nondimensional throughout (lengths in ship lengths, time in ship lengths at the towing speed,
 angles in radians, rates per time unit). The command line is :mod:`towfmu.limit_cycle`.
@@ -35,7 +40,7 @@ import csv
 import math
 import time as _time
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, Optional, Union
 
@@ -47,14 +52,17 @@ from towfmu.master.execution import SimulationResult
 from towfmu.scenario import Controller, Scenario
 
 __all__ = [
+    "BasinEdge",
     "CYCLE_SIGNALS",
     "DEFAULT_STEP",
     "VERDICTS",
     "HopfDiagram",
+    "HopfRow",
     "HopfPoint",
     "LimitCycleResult",
     "LinearPrediction",
     "MotionVerdict",
+    "basin_edge",
     "classify_motion",
     "critical_time_constant",
     "envelope",
@@ -63,8 +71,10 @@ __all__ = [
     "hopf_points",
     "limit_cycle",
     "linear_prediction",
+    "nearest_hopf",
     "plot_hopf",
     "with_time_constant",
+    "write_edges_csv",
     "write_hopf_csv",
 ]
 
@@ -72,13 +82,28 @@ __all__ = [
 VERDICTS = ("decays", "limit cycle", "grows", "diverges", "undecided")
 #: The signals whose amplitude is reported on a cycle.
 CYCLE_SIGNALS = ("y1", "y2", "psi1", "psi2", "delta", "gamma")
-#: Default communication step of :func:`limit_cycle` [time units]: the second-order master's
-#: coupling error there is ~1e-4 relative on a cycle's amplitude (tests/test_nonlinear.py).
+#: Default communication step of :func:`limit_cycle` [time units]. Against the monolithic reference
+#: the second-order master's coupling error (second order in the step) is, on the stable cycle at
+#: l = 4, xp1 = 0, xp2 = 0.25, TC = 3.6: 0.6% in amplitude and 0.03% in period at 0.04 (0.15% and
+#: 0.01% at 0.02); on the saturated cycle at T = 0.02, TC = 8: 0.1% and 0.1% (tests/test_nonlinear.py).
 DEFAULT_STEP = 0.04
 #: Default tolerance: relative change of the envelope per period below which it counts as flat.
 DEFAULT_TOLERANCE = 1e-3
 #: Default number of periods of the envelope fit window.
 DEFAULT_WINDOW = 8
+#: Relative perturbation of the final state in the stability check of a cycle.
+PERTURBATION = 2e-3
+#: The perturbations' gap must shrink below this factor (stable) or grow above its inverse (unstable).
+CHECK_RATIO = 0.9
+#: The states of the pair, as the co-simulation's signals.
+_STATES = ("y1", "y2", "psi1", "psi2", "v1", "v2", "r1", "r2")
+#: Relative envelope change per period below which a cycle counts as converged to round-off.
+FLAT = 1e-6
+#: The envelope fit window spans at least this fraction of the run (slow convergence near a Hopf
+#: point shows over long windows only).
+WINDOW_FRACTION = 0.3
+#: Default shortest envelope fit window [time units].
+DEFAULT_MIN_WINDOW = 100.0
 #: The state order of the closed-form 8x8 and of :class:`towfmu.reference.PairOde`.
 _STATE_ORDER = ("v2", "r2", "v1", "r1", "y2", "y1", "psi2", "psi1")
 
@@ -164,17 +189,25 @@ class MotionVerdict:
     flat; stop_time [time units]: where the run ended; divergence_time: when the towline passed
     90 degrees ("diverges"), else None.
     period [time units]: the median of the last window's periods (None without oscillation);
-    period_change: the relative change of the period across the window; growth_rate [1/time unit]:
-    the slope of log(envelope) over the window, change_per_period = growth_rate * period, and
-    early_rate / late_rate the slopes over its first and second halves (a converging cycle has
-    |late| << |early|; an exponential decay or growth has late ~ early); extrapolated_amplitude:
+    period_change: the relative change of the period across the window; early_rate / late_rate
+    [1/time unit]: the slopes of log(envelope) over the window's first and second halves (a
+    converging cycle has |late| << |early|; an exponential decay or growth has late ~ early);
+    growth_rate = late_rate, the current rate; change_per_period = growth_rate * period;
+    extrapolated_amplitude:
     Aitken's extrapolation of the envelope (the amplitude it converges to), when it converges.
-    amplitude / offset: half the swing (max - min) / 2 and the centre (max + min) / 2 of every
-    signal of :data:`CYCLE_SIGNALS` over the last period [ship lengths, rad]; final_amplitude: the
+    amplitude / offset / peak: half the swing (max - min) / 2, the centre (max + min) / 2 and the
+    largest magnitude of every signal of :data:`CYCLE_SIGNALS` over the last period [ship lengths,
+    rad] (before a divergence the rudder may sit at its limit: amplitude 0, peak the limit); final_amplitude: the
     classified signal's last envelope value; n_peaks: extrema found; rudder_limit [rad];
     saturated: the rudder reaches its limit over the last period; saturated_fraction: the share of
-    that period it spends there; ever_saturated: anywhere in the run; max_gamma [rad]: the largest
+    that period it spends there; ever_saturated: anywhere in the run, first_saturation [time units]
+    when it first reaches its limit (None: never); max_gamma [rad]: the largest
     towline angle of the run; evidence: the reasoning, in words; message: the run's message.
+    stability: for a cycle checked by :func:`limit_cycle`, "stable", "unstable" or
+    "inconclusive" (None: not checked); perturbation_ratio: how much the gap between a run from
+    the final state scaled by 1 +- :data:`PERTURBATION` and one from the final state itself changed
+    over check_time [time units], the larger of the two (< 1: they close in on the cycle; > 1: they
+    leave it; the log over check_time is the Floquet exponent).
     """
 
     verdict: str
@@ -192,15 +225,26 @@ class MotionVerdict:
     extrapolated_amplitude: Optional[float]
     amplitude: dict[str, float]
     offset: dict[str, float]
+    peak: dict[str, float]
     final_amplitude: float
     n_peaks: int
     rudder_limit: Optional[float]
     saturated: Optional[bool]
     saturated_fraction: Optional[float]
     ever_saturated: Optional[bool]
+    first_saturation: Optional[float]
     max_gamma: Optional[float]
     evidence: str
     message: str
+    stability: Optional[str] = None
+    perturbation_ratio: Optional[float] = None
+    check_time: Optional[float] = None
+
+    def _exponent(self) -> str:
+        r, t = self.perturbation_ratio, self.check_time
+        if r is None or t is None or not (math.isfinite(r) and r > 0.0 and t > 0.0):
+            return ""
+        return f": Floquet exponent ~ {math.log(r) / t:+.3g}/time unit"
 
     @property
     def is_cycle(self) -> bool:
@@ -222,17 +266,26 @@ class MotionVerdict:
                 f"second half {self.late_rate:+.4g})"
             )
         amp = ", ".join(f"{k} {v:.4g}" for k, v in self.amplitude.items())
-        lines.append(f"  amplitudes over the last period: {amp}")
+        lines.append(f"  amplitudes (max - min)/2 over the last period: {amp}")
+        if self.verdict == "diverges":
+            pk = ", ".join(f"{k} {v:.4g}" for k, v in self.peak.items())
+            lines.append(f"  largest magnitudes over the last period: {pk}")
         if self.rudder_limit is not None:
             sat = "yes" if self.saturated else "no"
             lines.append(
                 f"  rudder saturates (+-{self.rudder_limit:g} rad) on the last period: {sat}"
-                f" ({100 * (self.saturated_fraction or 0.0):.0f}% of it); ever in the run: "
-                f"{'yes' if self.ever_saturated else 'no'}"
+                f" ({100 * (self.saturated_fraction or 0.0):.0f}% of it); first at its limit: "
+                f"{'never' if self.first_saturation is None else f't = {self.first_saturation:.6g}'}"
             )
         if self.max_gamma is not None:
             lines.append(f"  largest towline angle of the run: {math.degrees(self.max_gamma):.1f} deg")
         lines.append(f"  evidence: {self.evidence}")
+        if self.stability is not None:
+            lines.append(
+                f"  stability check: {self.stability} (the gap to runs from the final state scaled by "
+                f"1 +- {PERTURBATION:g} changed by x{self.perturbation_ratio:.4g} in {self.check_time:.6g} time units"
+                f"{self._exponent()})"
+            )
         return "\n".join(lines)
 
     def to_json_dict(self) -> dict[str, Any]:
@@ -251,19 +304,21 @@ def _pct(x: Optional[float]) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:+.3g}%"
 
 
-def _last_period_stats(result: SimulationResult, start: float) -> tuple[dict[str, float], dict[str, float]]:
+def _last_period_stats(
+    result: SimulationResult, start: float
+) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
     t = result.time
     m = t >= start
     if m.sum() < 2:
         m = t >= t[max(0, t.size - 2)]
-    amp, off = {}, {}
+    amp, off, peak = {}, {}, {}
     for name in CYCLE_SIGNALS:
         if name not in result.signals:
             continue
         x = np.asarray(result.signals[name], dtype=float)[m]
         hi, lo = float(np.max(x)), float(np.min(x))
-        amp[name], off[name] = 0.5 * (hi - lo), 0.5 * (hi + lo)
-    return amp, off
+        amp[name], off[name], peak[name] = 0.5 * (hi - lo), 0.5 * (hi + lo), max(abs(hi), abs(lo))
+    return amp, off, peak
 
 
 def classify_motion(
@@ -274,19 +329,27 @@ def classify_motion(
     zero_amplitude: float = 1e-9,
     rudder_limit: Optional[float] = None,
     linear_rate: Optional[float] = None,
+    min_window: float = DEFAULT_MIN_WINDOW,
 ) -> MotionVerdict:
     """Classify a long run by the envelope of ``signal`` (see :class:`MotionVerdict`).
 
-    The envelope (:func:`envelope`) is fitted over the last ``window_periods`` periods: the slope of
-    its logarithm (rate r, 1/time unit), and the slopes over the window's two halves (r1, r2).
-    With q = r * period (the relative change per period) and ``tolerance`` tol:
+    The envelope (:func:`envelope`) is fitted over the last ``window_periods`` periods (at least
+    ``min_window`` time units, so that a slow mode under a fast cycle is seen, and at least
+    :data:`WINDOW_FRACTION` of the run): the slopes of its logarithm over the window's two halves
+    (r1, r2 [1/time unit]); the current rate is r = r2. With q = r * period (the relative change
+    per period) and ``tolerance`` tol:
 
     * the run stopped early: "diverges" (when, and why, from its message);
     * the envelope fell below ``zero_amplitude`` [signal units]: "decays";
-    * |q| <= tol and either |q| <= tol / 10 or the rate is dying out (|r2| <= |r1| / 2) and the
-      period changes by less than 10 tol across the window: "limit cycle";
+    * |q| <= tol and either the rate is dying out (|r2| <= |r1| / 2: converging) or |q| <=
+      :data:`FLAT` (converged to round-off), and the period changes by less than 10 tol across the
+      window: "limit cycle". A flat envelope whose rate does not die out is *not* a cycle: near an
+      unstable cycle (below a subcritical Hopf point) the motion lingers with a tiny, steady or
+      growing rate before it leaves;
     * q < -tol (or q < 0 and r within 25% of ``linear_rate``, the linear decay rate, which
-      tells a small-amplitude exponential decay), with r2 / r1 > 1/2 (not slowing): "decays";
+      tells a small-amplitude exponential decay), with r2 / r1 > 1/2 (not slowing): "decays",
+      settled if r matches ``linear_rate`` (or none is given); but a shrinking envelope where the
+      linear rate is positive is "undecided" (it approaches a cycle from above);
     * q > tol (or q > 0 and r within 25% of ``linear_rate``): "grows" (still growing at the end;
       not settled);
     * else "undecided" (approaching something, or drifting too slowly to tell).
@@ -303,13 +366,15 @@ def classify_motion(
     gamma = result.signals.get("gamma")
     max_gamma = float(np.max(np.abs(gamma))) if gamma is not None and len(gamma) else None
     delta = result.signals.get("delta")
-    ever_sat = None
+    ever_sat = first_sat = None
     if rudder_limit is not None and delta is not None and len(delta):
-        ever_sat = bool(np.max(np.abs(delta)) >= rudder_limit * (1.0 - 1e-9))
+        at_limit = np.abs(np.asarray(delta, dtype=float)) >= rudder_limit * (1.0 - 1e-9)
+        ever_sat = bool(at_limit.any())
+        first_sat = float(t[np.argmax(at_limit)]) if ever_sat else None
 
     period = float(np.median(P[-min(P.size, 2 * window_periods) :])) if P.size >= 2 else None
     last_start = t[-1] - period if period is not None else t[-1] - 0.1 * (t[-1] - t[0] if t.size else 0.0)
-    amp, off = _last_period_stats(result, last_start) if t.size else ({}, {})
+    amp, off, peak = _last_period_stats(result, last_start) if t.size else ({}, {}, {})
     sat = frac = None
     if rudder_limit is not None and delta is not None and len(delta):
         m = t >= last_start
@@ -319,8 +384,9 @@ def classify_motion(
     final = float(A[-1]) if A.size else float(np.max(np.abs(x[-max(2, x.size // 10) :]))) if x.size else 0.0
 
     rate = early = late = q = pchange = extrap = None
+    span = 0.0
     if period is not None:
-        w = tA >= t[-1] - window_periods * period
+        w = tA >= t[-1] - max(window_periods * period, min_window, WINDOW_FRACTION * (t[-1] - t[0]))
         if w.sum() < 6:
             w = np.zeros(A.size, dtype=bool)
             w[-min(A.size, 6) :] = True
@@ -328,9 +394,10 @@ def classify_motion(
         pos = Aw > 0
         if pos.sum() >= 4:
             tw, Aw = tw[pos], Aw[pos]
-            rate = _log_slope(tw, Aw)
+            span = float(tw[-1] - tw[0])
             half = tw.size // 2
             early, late = _log_slope(tw[: half + 1], Aw[: half + 1]), _log_slope(tw[half:], Aw[half:])
+            rate = late  # the current rate: the window's second half
             q = rate * period
             pw = P[tP >= tw[0]]
             if pw.size >= 2:
@@ -345,16 +412,17 @@ def classify_motion(
             verdict=v, settled=settled, signal=signal, tolerance=tolerance, stop_time=stop,
             divergence_time=stop if v == "diverges" else None, period=period, period_change=pchange,
             growth_rate=rate, change_per_period=q, early_rate=early, late_rate=late,
-            extrapolated_amplitude=extrap, amplitude=amp, offset=off, final_amplitude=final, n_peaks=n_peaks,
-            rudder_limit=rudder_limit, saturated=sat, saturated_fraction=frac, ever_saturated=ever_sat,
-            max_gamma=max_gamma, evidence=evidence, message=result.message,
+            extrapolated_amplitude=extrap, amplitude=amp, offset=off, peak=peak, final_amplitude=final,
+            n_peaks=n_peaks, rudder_limit=rudder_limit, saturated=sat, saturated_fraction=frac,
+            ever_saturated=ever_sat, first_saturation=first_sat, max_gamma=max_gamma, evidence=evidence,
+            message=result.message,
         )  # fmt: skip
 
     if not result.completed:
         why = result.message or "the run stopped early"
         before = f"; last envelope of {signal} {final:.4g}" if A.size else ""
         return verdict("diverges", True, f"{why}{before}")
-    if A.size and final < zero_amplitude or (not A.size and final < zero_amplitude):
+    if final < zero_amplitude:
         return verdict("decays", True, f"the envelope of {signal} fell to {final:.3g} < {zero_amplitude:g}")
     if q is None or rate is None or early is None or late is None or period is None:
         return verdict(
@@ -366,21 +434,31 @@ def classify_motion(
         linear_rate is not None and linear_rate != 0.0 and abs(rate - linear_rate) <= 0.25 * abs(linear_rate)
     )
     desc = (
-        f"envelope change {_pct(q)} per period over the last {min(window_periods, int(round((tA[-1] - tA[0]) / period)))}"
+        f"envelope change {_pct(q)} per period over the last {int(round(span / period))}"
         f" periods (tolerance {tolerance:g}); rate {rate:+.3g}/time unit, first half {early:+.3g}, "
         f"second half {late:+.3g}"
     )
     if linear_rate is not None:
         desc += f"; linear rate {linear_rate:+.3g}"
     pc_ok = pchange is None or abs(pchange) <= 10.0 * tolerance
-    if abs(q) <= tolerance and (abs(q) <= 0.1 * tolerance or slowing) and pc_ok and not matches_linear:
+    if abs(q) <= tolerance and (abs(q) <= FLAT or slowing) and pc_ok and not matches_linear:
         extra = f"; Aitken extrapolation {extrap:.5g}" if extrap is not None else ""
         return verdict(
             "limit cycle", True, f"{desc}: amplitude and period converged (period change {_pct(pchange)}){extra}"
         )
+    if q < 0.0 and linear_rate is not None and linear_rate > 0.0:
+        return verdict(
+            "undecided", False, f"{desc}: shrinking although straight-line towing is linearly unstable: "
+            "approaching a cycle from above?; run longer"
+        )  # fmt: skip
     if (q < -tolerance or (q < 0.0 and matches_linear)) and ratio > 0.5:
-        why = "at the linear rate: an exponential decay" if matches_linear else "not slowing down"
-        return verdict("decays", q < -tolerance or matches_linear, f"{desc}: {why}")
+        if matches_linear:
+            return verdict("decays", True, f"{desc}: at the linear rate: an exponential decay to straight-line towing")
+        if linear_rate is None:
+            return verdict("decays", True, f"{desc}: not slowing down")
+        return verdict(
+            "decays", False, f"{desc}: not slowing down, but not yet at the linear rate (still nonlinear); run longer"
+        )
     if (q > tolerance or (q > 0.0 and matches_linear)) and ratio > 0.5:
         why = "at the linear rate" if matches_linear else "not slowing down"
         return verdict("grows", False, f"{desc}: still growing at the end ({why})")
@@ -688,6 +766,82 @@ def _concat(parts: Sequence[SimulationResult]) -> SimulationResult:
     )  # fmt: skip
 
 
+def _run_reference(scenario: Scenario, stop: float, h: float) -> SimulationResult:
+    from towfmu.reference import solve_reference
+
+    n = int(round(stop / h))
+    res = solve_reference(scenario, t_eval=np.linspace(0.0, n * h, n + 1), rtol=1e-10, atol=1e-12)
+    res.step_size = h
+    return res
+
+
+def _run_once(scenario: Scenario, stop: float, engine: str, h: float, master: str, fmu_dir: Optional[Path]
+              ) -> SimulationResult:  # fmt: skip
+    if engine == "reference":
+        return _run_reference(scenario, stop, h)
+    gen = _run_cosim(scenario, h, master, fmu_dir)
+    next(gen)
+    try:
+        return gen.send(stop)
+    finally:
+        gen.close()
+
+
+def _check_cycle(scenario: Scenario, res: SimulationResult, v: MotionVerdict, engine: str, h: float, master: str,
+                 fmu_dir: Optional[Path], window_periods: int) -> MotionVerdict:  # fmt: skip
+    """Is the cycle ``v`` found at the end of ``res`` stable? Three runs from its final state: as it
+    is, and scaled by 1 + PERTURBATION and 1 - PERTURBATION; the gap between each perturbed envelope
+    and the unperturbed one must shrink (stable) or grows (unstable: the motion lingers on a saddle
+    cycle, e.g. below a subcritical Hopf point)."""
+    final = {k: float(res.signals[k][-1]) for k in _STATES}
+    period = v.period or 1.0
+    duration = max(20.0 * period, window_periods * period, DEFAULT_MIN_WINDOW, 0.5 * float(res.time[-1]))
+    envs: dict[float, NDArray] = {}
+    diverged: list[float] = []
+    for sign in (0.0, 1.0, -1.0):
+        try:
+            sc = scenario.with_changes(initial={k: x * (1.0 + sign * PERTURBATION) for k, x in final.items()})
+        except ScenarioError:  # the towline would start past 90 degrees
+            diverged.append(sign)
+            continue
+        r = _run_once(sc, duration, engine, h, master, fmu_dir)
+        if not r.completed:
+            diverged.append(sign)
+            continue
+        envs[sign] = envelope(r.time, r.signals[v.signal])[1]
+    if 0.0 in diverged:
+        return replace(v, verdict="undecided", settled=False, stability="unstable", perturbation_ratio=math.inf,
+                       check_time=duration, evidence=f"{v.evidence}; but the motion leaves it (the towline passes "
+                       "90 degrees in the continued run): an unstable cycle")  # fmt: skip
+    ratios = []
+    for sign in (1.0, -1.0):
+        if sign not in envs:
+            continue
+        n = min(envs[sign].size, envs[0.0].size)
+        if n < 8:
+            continue
+        gap = envs[sign][:n] - envs[0.0][:n]
+        g0, g1 = abs(float(np.mean(gap[:2]))), abs(float(np.mean(gap[n - 2 : n])))
+        ratios.append(g1 / g0 if g0 > 0.0 else math.nan)
+    finite = [x for x in ratios if math.isfinite(x)]
+    ratio = max(finite) if finite else math.nan
+    note = ""
+    if diverged:
+        gmax = math.degrees(v.max_gamma) if v.max_gamma is not None else math.nan
+        note = (f"; a perturbation of {PERTURBATION:g} outward makes the towline pass 90 degrees: the cycle "
+                f"grazes the towline limit (largest towline angle {gmax:.1f} deg)")  # fmt: skip
+    if finite and ratio > 1.0 / CHECK_RATIO:
+        return replace(v, verdict="undecided", settled=False, stability="unstable", perturbation_ratio=ratio,
+                       check_time=duration, evidence=f"{v.evidence}; but perturbations of it grow: the motion "
+                       f"lingers on an unstable cycle (a saddle) and will leave it{note}")  # fmt: skip
+    if finite and ratio < CHECK_RATIO:
+        return replace(v, stability="stable", perturbation_ratio=ratio, check_time=duration,
+                       evidence=f"{v.evidence}; perturbations die out{note}")  # fmt: skip
+    return replace(v, settled=False, stability="inconclusive", perturbation_ratio=ratio, check_time=duration,
+                   evidence=f"{v.evidence}; stability not confirmed: perturbations neither grow nor shrink "
+                   f"measurably in the check{note}")  # fmt: skip
+
+
 def limit_cycle(
     scenario: Scenario,
     *,
@@ -708,7 +862,10 @@ def limit_cycle(
 
     The first run lasts ``initial_time`` (default: max(200, 25 linear periods), at most
     ``max_time``) [time units]; while the verdict is "grows" or "undecided" (or a decay only by its
-    trend) the run is extended by the factor ``growth``, up to ``max_time``. engine "cosim": the
+    trend) the run is extended by the factor ``growth``, up to ``max_time``. A cycle is checked for
+    stability (runs from its final state and from it scaled by 1 +- :data:`PERTURBATION`, for
+    max(20 periods, half the run): the gaps must shrink by :data:`CHECK_RATIO`); an unstable one
+    (lingering on a saddle cycle) becomes "undecided", an unconfirmed one is extended. engine "cosim": the
     FMUs with ``master`` at ``step_size`` [time units], every step recorded; "reference": the
     monolithic :func:`towfmu.reference.solve_reference` (rtol 1e-10), much faster, the same
     equations. ``hopf``: True to find the nearest Hopf point in TC and its normal form (needs a
@@ -733,22 +890,18 @@ def limit_cycle(
     def classify(res: SimulationResult) -> MotionVerdict:
         return classify_motion(res, signal, tolerance, window_periods, rudder_limit=limit, linear_rate=lin.degree)
 
+    fdir = None if fmu_dir is None else Path(fmu_dir)
     gen = None
     if engine == "cosim":
-        gen = _run_cosim(scenario, step_size, master, None if fmu_dir is None else Path(fmu_dir))
+        gen = _run_cosim(scenario, step_size, master, fdir)
         next(gen)
     try:
         while True:
-            if gen is not None:
-                res = gen.send(stop)
-            else:
-                from towfmu.reference import solve_reference
-
-                n = int(round(stop / step_size))
-                res = solve_reference(scenario, t_eval=np.linspace(0.0, n * step_size, n + 1), rtol=1e-10, atol=1e-12)
-                res.step_size = step_size
+            res = gen.send(stop) if gen is not None else _run_reference(scenario, stop, step_size)
             segments.append(float(res.stop_time_reached))
             v = classify(res)
+            if v.verdict == "limit cycle" and res.completed:
+                v = _check_cycle(scenario, res, v, engine, step_size, master, fdir, window_periods)
             if (v.settled and v.verdict != "grows") or not res.completed or stop >= max_time:
                 break
             stop = min(max_time, stop * growth)
@@ -781,8 +934,9 @@ class BasinEdge:
     smallest that diverges or grows) [ship lengths]; ``found`` False if even ``outside`` (the upper
     end searched) stays inside. Near the edge the motion shadows the unstable cycle for a long
     time: ``cycle_amplitude`` (of ``signal``) and ``cycle_period`` are the envelope where it changes
-    least along the two last runs (their mean), ``cycle_amplitudes`` every signal's half swing over
-    that period, ``linger`` how long it stays within 10% of it [time units]; ``runs`` the (start,
+    least along the two last runs (their mean; None unless it stays within 10% of it for
+    :data:`MIN_LINGER_PERIODS` periods or more), ``cycle_amplitudes`` every signal's half swing over
+    that period, ``linger`` how long it stays within 10% [time units]; ``runs`` the (start,
     verdict, stop time) of the bisection."""
 
     tc: Optional[float]
@@ -798,12 +952,13 @@ class BasinEdge:
     engine: str
     wall_time: float
     cycle_amplitudes: dict[str, float] = field(default_factory=dict)
+    eigenvalue: complex = 0j
 
     def describe(self) -> str:
         """One line."""
         if not self.found:
             return f"TC = {self.tc}: every start up to {self.state}(0) = {self.outside:g} returns (no edge found)"
-        cyc = ""
+        cyc = "; the motion does not linger near it (< 3 periods): no unstable cycle measured"
         if self.cycle_amplitude is not None:
             cyc = (
                 f"; near it the motion lingers on the unstable cycle: A({self.signal}) = {self.cycle_amplitude:.4g}, "
@@ -813,6 +968,10 @@ class BasinEdge:
             f"TC = {self.tc:g}: basin edge {self.state}(0) in [{self.inside:.5g}, {self.outside:.5g}]{cyc} "
             f"({len(self.runs)} runs, {self.engine}, {self.wall_time:.1f} s)"
         )
+
+
+#: A basin edge reports the unstable cycle only if the motion lingers on it this many periods.
+MIN_LINGER_PERIODS = 3.0
 
 
 def _outside(v: MotionVerdict) -> bool:
@@ -900,6 +1059,7 @@ def basin_edge(
     plats = [p for p in (_plateau(r, signal) for r in last.values()) if p is not None]
     amp = per = linger = None
     amps: dict[str, float] = {}
+    plats = [p for p in plats if p[2] >= MIN_LINGER_PERIODS * p[1]]
     if plats:
         amps = {k: float(np.mean([p[0][k] for p in plats])) for k in plats[0][0]}
         amp = amps[signal]
@@ -910,7 +1070,10 @@ def basin_edge(
 
 
 def _edge_task(scenario: Scenario, tc: float, options: Mapping[str, Any]) -> BasinEdge:
-    return basin_edge(with_time_constant(scenario, tc), **options)
+    sc = with_time_constant(scenario, tc)
+    e = basin_edge(sc, **options)
+    e.eigenvalue = linear_prediction(sc).eigenvalue
+    return e
 
 
 # --------------------------------------------------------------------------- across TC
@@ -977,19 +1140,29 @@ class HopfDiagram:
         ]
         hp = self.point()
         lines.append(hp.describe() if hp is not None else "no Hopf point in TC found")
-        lines.append(f"{'TC':>8} {'degree':>10} {'y1(0)':>7}  {'verdict':<22} {'A(y2)':>9} {'A(delta)':>9} "
-                     f"{'period':>8} {'sat':>4} {'t_end':>8}")  # fmt: skip
+        lines.append(f"{'TC':>8} {'degree':>10} {'y1(0)':>7}  {'verdict':<12} {'A(y2)':>9} {'A(delta)':>9} "
+                     f"{'max|delta|':>10} {'period':>8} {'sat':>4} {'t_end':>8}")  # fmt: skip
         for r in self.rows:
             v = r.verdict
             tag = v.verdict + ("" if v.settled else "?")
             lines.append(
-                f"{r.tc:8.5g} {r.degree:+10.3e} {r.start:7.3g}  {tag:<22} {v.amplitude.get(self.signal, math.nan):9.4g} "
-                f"{v.amplitude.get('delta', math.nan):9.4g} {v.period or math.nan:8.4g} "
+                f"{r.tc:8.5g} {r.degree:+10.3e} {r.start:7.3g}  {tag:<12} "
+                f"{v.amplitude.get(self.signal, math.nan):9.4g} {v.amplitude.get('delta', math.nan):9.4g} "
+                f"{v.peak.get('delta', math.nan):10.4g} {v.period or math.nan:8.4g} "
                 f"{'yes' if v.saturated else 'no':>4} {v.stop_time:8.5g}"
             )
-        lines.append("(verdict?: not settled at the end of the run; A: amplitude over the last period)")
+        lines.append(
+            "(verdict?: not settled at the end of the run; A: (max - min)/2 and max|delta| over the last period; "
+            "sat: the rudder at its limit then)"
+        )
         for e in self.edges:
             lines.append(e.describe())
+            nf = hp.cycle(e.eigenvalue) if hp is not None and e.eigenvalue else None
+            if nf is not None:
+                lines.append(
+                    f"  normal form there: A({e.signal}) = {nf[0].get(e.signal, math.nan):.4g}, "
+                    f"A(delta) = {nf[0]['delta']:.4g}, period {nf[1]:.5g}"
+                )
         return "\n".join(lines)
 
 
@@ -1069,8 +1242,9 @@ def _any_task(fn: Any, args: tuple) -> Any:
 
 HOPF_CSV_COLUMNS = (
     "tc", "y1_start", "degree", "linear_period", "verdict", "settled", "stop_time", "divergence_time", "period",
-    "change_per_period", "A_y1", "A_y2", "A_psi1", "A_psi2", "A_delta", "A_gamma", "rudder_saturates",
-    "saturated_fraction", "ever_saturated", "max_gamma_deg", "normal_form_A_y2", "normal_form_A_delta",
+    "change_per_period", "A_y1", "A_y2", "A_psi1", "A_psi2", "A_delta", "A_gamma", "peak_y2", "peak_delta",
+    "rudder_saturates",
+    "saturated_fraction", "first_saturation", "max_gamma_deg", "normal_form_A_y2", "normal_form_A_delta",
     "wall_time_s",
 )  # fmt: skip
 
@@ -1095,10 +1269,38 @@ def write_hopf_csv(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
             w.writerow([
                 _f(r.tc), _f(r.start), _f(r.degree), _f(2 * math.pi / r.frequency if r.frequency else None),
                 v.verdict, v.settled, _f(v.stop_time), _f(v.divergence_time), _f(v.period), _f(v.change_per_period),
-                *(_f(a.get(k)) for k in CYCLE_SIGNALS), "" if v.saturated is None else v.saturated,
-                _f(v.saturated_fraction), "" if v.ever_saturated is None else v.ever_saturated,
+                *(_f(a.get(k)) for k in CYCLE_SIGNALS), _f(v.peak.get("y2")), _f(v.peak.get("delta")),
+                "" if v.saturated is None else v.saturated,
+                _f(v.saturated_fraction), _f(v.first_saturation),
                 _f(math.degrees(v.max_gamma) if v.max_gamma is not None else None),
                 _f(nf[0]["y2"] if nf else None), _f(nf[0]["delta"] if nf else None), _f(r.wall_time),
+            ])  # fmt: skip
+    return path
+
+
+EDGE_CSV_COLUMNS = (
+    "tc", "degree", "edge_inside_y1", "edge_outside_y1", "found", "cycle_period", "linger", "A_y1", "A_y2",
+    "A_psi1", "A_psi2", "A_delta", "A_gamma", "normal_form_A_y2", "normal_form_A_delta", "normal_form_period",
+    "runs", "wall_time_s",
+)  # fmt: skip
+
+
+def write_edges_csv(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
+    """One row per basin edge (columns :data:`EDGE_CSV_COLUMNS`; A_*: the unstable cycle the motion
+    lingers on, empty if it does not linger; normal_form_*: the normal form's cycle there)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    hp = diagram.point()
+    with path.open("w", newline="", encoding="utf-8") as fh:
+        w = csv.writer(fh)
+        w.writerow(EDGE_CSV_COLUMNS)
+        for e in diagram.edges:
+            nf = hp.cycle(e.eigenvalue) if hp is not None and e.eigenvalue else None
+            w.writerow([
+                _f(e.tc), _f(e.eigenvalue.real if e.eigenvalue else None), _f(e.inside), _f(e.outside), e.found,
+                _f(e.cycle_period), _f(e.linger), *(_f(e.cycle_amplitudes.get(k)) for k in CYCLE_SIGNALS),
+                _f(nf[0]["y2"] if nf else None), _f(nf[0]["delta"] if nf else None), _f(nf[1] if nf else None),
+                len(e.runs), _f(e.wall_time),
             ])  # fmt: skip
     return path
 
@@ -1114,7 +1316,7 @@ _MARKERS = {
 
 def plot_hopf(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
     """Two panels against TC: the amplitude of y2 and of delta of where each run ends up (0 for
-    "decays", the cycle's for "limit cycle", the last period's for "undecided"; "grows" and
+    "decays", the cycle's for "limit cycle", the last period's for "undecided" and "grows";
     "diverges" in a band at the top: no bounded motion), markers by verdict (filled: the small
     start, open and shifted right: the large one), TC_crit marked, the rudder limit on the delta
     panel, the normal form's branch (solid: stable cycle, dashed: unstable) and the simulated
@@ -1136,7 +1338,7 @@ def plot_hopf(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
         nf_curve = {k: np.array([a[0][k] if a else np.nan for a in amps]) for k in (sig, "delta")}
     tcs = sorted({r.tc for r in diagram.rows})
     dx = 0.12 * (min(np.diff(tcs)) if len(tcs) > 1 else 0.05 * tcs[0])
-    unbounded = ("grows", "diverges")
+    unbounded = ("diverges",)
     for ax, name in zip(axes, (sig, "delta"), strict=True):
         bounded = [0.0 if r.verdict.verdict == "decays" else r.verdict.amplitude.get(name, 0.0)
                    for r in diagram.rows if r.verdict.verdict not in unbounded]  # fmt: skip
@@ -1144,7 +1346,7 @@ def plot_hopf(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
         curve = nf_curve.get(name, np.zeros(0))
         top = max(bounded + [b for _, b in edges] + [float(np.nanmax(curve)) if np.isfinite(curve).any() else 0.0]
                   + ([diagram.rudder_limit] if name == "delta" else []) + [1e-3])  # fmt: skip
-        band = 1.12 * top
+        band = 1.1 * top
         if curve.size and hp is not None:
             kind = "unstable" if hp.l1 > 0 else "stable"
             ax.plot(grid, curve, "--" if hp.l1 > 0 else "-", color="k", lw=1.0, label=f"normal form: {kind} cycle")
@@ -1165,14 +1367,14 @@ def plot_hopf(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
                     label="unstable cycle, simulated (basin edge)")  # fmt: skip
         if name == "delta":
             ax.axhline(diagram.rudder_limit, color="tab:red", lw=0.8, ls="-.", label="rudder limit")
-        ax.axhspan(1.06 * top, 1.18 * top, color="tab:red", alpha=0.07, lw=0)
-        ax.text(0.99, 1.12 * top, "no bounded motion (towline past 90 deg / still growing)", ha="right", va="center",
-                fontsize=7, transform=ax.get_yaxis_transform(), color="tab:red")  # fmt: skip
-        ax.set_ylim(0.0, 1.18 * top)
+        ax.axhspan(1.04 * top, 1.22 * top, color="tab:red", alpha=0.07, lw=0)
+        ax.text(0.995, 1.2 * top, "diverges: the towline passed 90 deg", ha="right",
+                va="top", fontsize=6.5, transform=ax.get_yaxis_transform(), color="tab:red")  # fmt: skip
+        ax.set_ylim(0.0, 1.22 * top)
         if hp is not None:
             ax.axvline(hp.tc, color="k", lw=0.8, ls=":")
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.9))
+        ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.84))
     if hp is not None:
         axes[1].annotate(f"TC_crit = {hp.tc:.4f} ({hp.kind})", (hp.tc, 0.02), xycoords=("data", "axes fraction"),
                          xytext=(4, 2), textcoords="offset points", fontsize=8)  # fmt: skip
@@ -1181,7 +1383,8 @@ def plot_hopf(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
     axes[1].set_xlabel("control time constant TC")
     fig.suptitle(
         f"{diagram.name}: T = {diagram.tension:g}, l = {diagram.length:g}, xp1 = {diagram.xp1:g}, "
-        f"xp2 = {diagram.xp2:g}, rudder limit {diagram.rudder_limit:g} rad ({diagram.engine}, step {diagram.step_size:g})",
+        f"xp2 = {diagram.xp2:g}, rudder limit {diagram.rudder_limit:g} rad "
+        f"({diagram.engine}, step {diagram.step_size:g})",
         fontsize=9,
     )
     fig.savefig(path, dpi=120)
