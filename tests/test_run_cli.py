@@ -183,7 +183,8 @@ def test_run_summary(unstable_run: dict[str, Any]) -> None:
     out = unstable_run["out"]
     for text in ("unstable", "second-order", "step 0.01", "|y1|", "|y2|", "|delta|", "|gamma|", "wall time"):
         assert text in out, text
-    assert any(word in out for word in ("decays", "grows", "steady"))
+    # 20 time units hold about one period of the unstable mode (20.7): no trend can be read from it.
+    assert "too short a run to tell" in out
 
 
 @needs_fmus
@@ -401,6 +402,9 @@ def test_motion_trend_edge_cases() -> None:
     t = np.linspace(0.0, 10.0, 101)
     assert motion_trend(t, np.zeros_like(t)) == "steady"
     assert motion_trend(t[:5], np.ones(5)) == "too short"
+    # half an oscillation period: the windows hold no full swing, whatever the envelope does
+    half = np.linspace(0.0, 10.0, 101)
+    assert motion_trend(half, np.exp(-0.1 * half) * np.cos(2 * np.pi * half / 20.0)) == "too short"
     assert motion_trend(t, np.where(t > 8, 1.0, 0.0)) == "grows"
     with pytest.raises(ValueError):
         motion_trend(t, np.ones(3))
@@ -408,7 +412,7 @@ def test_motion_trend_edge_cases() -> None:
 
 def test_summary() -> None:
     scenario = load_scenario(SCENARIOS / "stable.json")
-    r = fake_result(20.0, growth=-0.1)
+    r = fake_result(100.0, growth=-0.02)
     s = summarize(r, scenario, gains=(1.0, 2.0, 3.0, 4.0))
     assert s.name == "stable" and s.algorithm == "second-order" and s.step_size == 0.01
     assert s.final_y1 == pytest.approx(abs(r.signals["y1"][-1]))
@@ -423,11 +427,11 @@ def test_summary() -> None:
 
 def test_summary_saturation_and_early_stop() -> None:
     scenario = load_scenario(SCENARIOS / "stable.json")
-    r = fake_result(20.0, growth=0.2, completed=False)
+    r = fake_result(100.0, growth=0.05, completed=False)
     s = summarize(r, scenario)
     assert s.rudder_saturated and s.trend == "grows" and not s.completed
     assert s.gains is None  # time constant: gains unknown unless passed
-    assert "STOPPED EARLY at t = 20: towline angle past 90 degrees" in format_summary(s)
+    assert "STOPPED EARLY at t = 100: towline angle past 90 degrees" in format_summary(s)
     assert "saturated at the 22.9 deg limit" in format_summary(s)
 
 

@@ -157,6 +157,12 @@ def motion_trend(time: Sequence[float] | np.ndarray, y: Any, tolerance: float = 
     t0, span = t[0], t[-1] - t[0]
     second = (t >= t0 + 0.25 * span) & (t <= t0 + 0.5 * span)
     last = t >= t0 + 0.75 * span
+    # An oscillating signal needs a full swing (two sign changes) in each window,
+    # or its peak there says nothing about the envelope.
+    signs = np.signbit(np.atleast_2d(np.asarray(y, dtype=float))[0])
+    changes = signs[1:] != signs[:-1]
+    if changes.any() and min(int(changes[w[1:]].sum()) for w in (second, last)) < 2:
+        return "too short"
     early = float(a[:, second].max())
     late = float(a[:, last].max())
     if not (math.isfinite(early) and math.isfinite(late)):
