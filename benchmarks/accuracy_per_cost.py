@@ -8,7 +8,7 @@ it stops and extrapolates: the observed order p from the last two steps gives th
 h (1e-3 / err)^(1/p), and the time scales as 1/h (marked "extrapolated").
 
 Variants: towfmu's master (compiled loop where a C compiler exists) with Gauss-Seidel, Jacobi
-(initial propagation, as libcosim) and second-order; libcosim (libcosimpy, fixed step, Jacobi);
+(initial propagation, as libcosim), second-order and predictor-corrector; libcosim (libcosimpy, fixed step, Jacobi);
 ecos (ecospy, fixed step, Jacobi). libcosimpy 0.0.6 also exposes libcosim's ECCO algorithm
 (CosimAlgorithm.create_ecco_algorithm), but ECCO controls its step from the energy residual over
 declared power bonds (effort/flow port pairs, e.g. force in, velocity out); the towing pair's
@@ -39,7 +39,7 @@ from towfmu.engines.common import engine_unavailable_reason, run_engine
 from towfmu.engines.reference import solve_reference
 from towfmu.fmu.build import build_all
 from towfmu.master import Execution, hotloop
-from towfmu.master.algorithms import GaussSeidel, Jacobi, SecondOrder
+from towfmu.master.algorithms import GaussSeidel, Jacobi, PredictorCorrector, SecondOrder
 from towfmu.scenario import load_scenario
 from towfmu.ssp import scenario_ssp_bytes
 from towfmu.system import towing_pair
@@ -89,6 +89,7 @@ def main() -> None:
         "towfmu gauss-seidel": master(GaussSeidel),
         "towfmu jacobi": master(lambda: Jacobi(initial_propagation=True)),
         "towfmu second-order": master(SecondOrder),
+        "towfmu predictor-corrector": master(PredictorCorrector),
         "libcosim (jacobi)": None if engine_unavailable_reason("libcosim") else engine("libcosim"),
         "ecos (jacobi)": None if engine_unavailable_reason("ecos") else engine("ecos"),
     }

@@ -4,6 +4,7 @@
     python benchmarks/engines.py --json results/engines.json
     python benchmarks/accuracy_per_cost.py --json results/accuracy_per_cost.json
     python benchmarks/region_speed.py --cosim-only --json results/region_speed.json
+    python benchmarks/ecos_host_speed.py --json results/ecos_host_speed.json
     # optional, the region map before issue 14 (the code at tag layout-v1, same FMUs):
     #   git archive layout-v1 | tar -x -C /tmp/before && cp fmus/*.fmu /tmp/before/fmus/
     #   PYTHONPATH=/tmp/before python benchmarks/region_speed.py --cosim-only --json results/region_speed_before.json
@@ -52,14 +53,19 @@ def rows_of(data: Dict[str, Optional[dict]]) -> List[tuple]:
             ("second-order / Gauss-Seidel macro step (compiled)", f"{ratio['so_over_gs_step']:.2f}", "<= 1.8",
              _ok(ratio["so_over_gs_step"], 1.8)),
         ]  # fmt: skip
-        for _key, acc in sorted(cs["accuracy"].items(), key=lambda kv: -kv[1]["step"]):
+        if "pc_over_gs_step" in ratio:
+            rows.append(("predictor-corrector (the rollback second-order, before) / Gauss-Seidel macro step",
+                         f"{ratio['pc_over_gs_step']:.2f}", "", ""))  # fmt: skip
+        for _key, acc in sorted(cs["accuracy"].items(), key=lambda kv: (kv[1].get("algorithm", ""), -kv[1]["step"])):
             if acc["step"] == 0.01:
                 continue
+            label = acc.get("algorithm", "second-order")
             quiet = acc.get("quiet_estimate", acc["wall_time"])
             ok = acc["max_error"] < 1e-3 and quiet <= 0.3
-            rows.append((f"second-order, step {acc['step']:g}: time (quiet-machine estimate), max error",
-                         f"{acc['wall_time']:.3f} s ({quiet:.3f} s), {acc['max_error']:.2e}", "< 1e-3 in <= 0.3 s",
-                         "met" if ok else "missed"))  # fmt: skip
+            goal = label == "second-order"
+            rows.append((f"{label}, step {acc['step']:g}: time (quiet-machine estimate), max error",
+                         f"{acc['wall_time']:.3f} s ({quiet:.3f} s), {acc['max_error']:.2e}",
+                         "< 1e-3 in <= 0.3 s" if goal else "", ("met" if ok else "missed") if goal else ""))  # fmt: skip
     eng = data.get("engines")
     if eng:
         for key, row in eng["rows"].items():
@@ -77,6 +83,15 @@ def rows_of(data: Dict[str, Optional[dict]]) -> List[tuple]:
                 continue
             how = "extrapolated" if v["extrapolated"] else f"step {v['step']:g}"
             rows.append((f"to 1e-3 error: {name}", f"{v['time']:.2f} s ({how})", "", ""))
+    ehs = data.get("ecos_host_speed")
+    if ehs:
+        steps = ehs["steps"]
+        for key, fig in ehs["median"].items():
+            rows.append((f"ecos command line: {key}", f"{fig['wall']:.3f} s ({fig['wall'] / steps * 1e6:.1f} us/step)",
+                         "", ""))  # fmt: skip
+        for key, ratio in ehs["ratios"].items():
+            rows.append((f"ecos command line / master: {key}", f"{ratio['wall']:.2f} (CPU {ratio['cpu']:.2f})",
+                         "<= 2", _ok(ratio["wall"], 2.0)))  # fmt: skip
     rba = data.get("region_before_after")
     if rba:
         med = rba["median"]
@@ -102,7 +117,7 @@ def main() -> None:
     parser.add_argument("--results", type=Path, default=ROOT / "results")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "benchmarks-data.md")
     args = parser.parse_args()
-    names = ("cosim_speed", "engines", "accuracy_per_cost", "region_speed", "region_speed_before",
+    names = ("cosim_speed", "engines", "accuracy_per_cost", "ecos_host_speed", "region_speed", "region_speed_before",
              "region_before_after")  # fmt: skip
     data = {n: _load(args.results, n) for n in names}
     rows = rows_of(data)

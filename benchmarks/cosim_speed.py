@@ -12,12 +12,14 @@ times move with the other jobs on it; the ratios, taken from the same repeats, m
       master logic at all (no plan, observers, guards, status checks);
     - fmpy floor: the same loop through fmpy's status-checking fmi2* wrappers.
     Target (issue 14): master <= 1.05 x the raw-ctypes floor.
-(b) second-order against Gauss-Seidel, both compiled, step 0.01: the cost of a macro step,
-    from --pairs short runs (20 time units) alternating GS, SO, GS: the median of
-    SO / mean(the two GS around it). Target: <= 1.8 x a Gauss-Seidel step.
-(c) second-order at steps 0.04 and 0.05: wall time and max error (relative to each signal's
+(b) second-order (derivative extrapolation, one step of each FMU) and, as "before", the
+    predictor-corrector (the rollback the second-order coupling was until issue 14), against
+    Gauss-Seidel, all compiled, step 0.01: the cost of a macro step, from --pairs short runs
+    (20 time units) alternating GS, SO, GS, PC, GS: the median of SO (PC) / mean(the two GS
+    around it). Target: second-order <= 1.8 x a Gauss-Seidel step.
+(c) both at steps 0.04 and 0.05: wall time and max error (relative to each signal's
     peak, y1 y2 psi1 psi2) against the monolithic solve_ivp reference (DOP853, rtol 1e-11).
-    Target: < 1e-3 in <= 0.3 s. Under load the absolute time says little; the figure
+    Target: second-order < 1e-3 in <= 0.3 s. Under load the absolute time says little; the figure
     "quiet-machine estimate" is steps x (b)'s ratio x (a)'s compiled/floor ratio x the raw
     floor's time per step on a quiet machine (0.668 s / 20,000 steps, issue 14).
 Each variant prints the median and the fastest of its repeats. The ratios to the floor and
@@ -41,7 +43,7 @@ import numpy as np
 from towfmu.engines.reference import solve_reference
 from towfmu.fmu.build import build_all
 from towfmu.master import Execution, hotloop
-from towfmu.master.algorithms import GaussSeidel, SecondOrder
+from towfmu.master.algorithms import GaussSeidel, PredictorCorrector, SecondOrder
 from towfmu.scenario import load_scenario
 from towfmu.system import towing_pair
 
@@ -150,6 +152,8 @@ def main() -> None:
                 "floor_fmpy": lambda: (floor_run(ex, STEP, raw=False), None),
                 "so_0.01": lambda: master_run(ex, SecondOrder(), STEP, True),
                 **{f"so_{h}": (lambda h=h: master_run(ex, SecondOrder(), h, True)) for h in SO_STEPS},
+                "pc_0.01": lambda: master_run(ex, PredictorCorrector(), STEP, True),
+                **{f"pc_{h}": (lambda h=h: master_run(ex, PredictorCorrector(), h, True)) for h in SO_STEPS},
             }
             for name, fn in variants.items():
                 dt, result = fn()
@@ -163,19 +167,23 @@ def main() -> None:
                 m, _r = master_run(ex, GaussSeidel(), STEP, loop == "compiled", stop=20.0)
                 b = floor_run(ex, STEP, raw=True, stop=20.0)
                 floor_ratios[loop].append(m / (0.5 * (a + b)))
-        pair_ratios = []
+        pair_ratios, pc_ratios = [], []
         for _ in range(args.pairs):
             t = []
-            for algo in (GaussSeidel(), SecondOrder(), GaussSeidel()):
+            for algo in (GaussSeidel(), SecondOrder(), GaussSeidel(), PredictorCorrector(), GaussSeidel()):
                 ex.initialize()
                 t0 = time.perf_counter()
                 ex.run(20.0, STEP, algo, output_every=10)
                 t.append(time.perf_counter() - t0)
             pair_ratios.append(t[1] / (0.5 * (t[0] + t[2])))
+            pc_ratios.append(t[3] / (0.5 * (t[2] + t[4])))
     med = {k: statistics.median(v) for k, v in times.items()}
     fastest = {k: min(v) for k, v in times.items()}
     steps = int(round(STOP / STEP))
-    per = {k: med[k] / steps * 1e6 for k in ("master_compiled", "master_python", "floor_raw", "floor_fmpy", "so_0.01")}
+    per = {
+        k: med[k] / steps * 1e6
+        for k in ("master_compiled", "master_python", "floor_raw", "floor_fmpy", "so_0.01", "pc_0.01")
+    }
     # Ratios repeat by repeat (same load), then the median.
     ratio = {
         "compiled_over_raw_floor": statistics.median(floor_ratios["compiled"]),
@@ -187,10 +195,15 @@ def main() -> None:
         "so_over_gs_long_runs": statistics.median(
             a / b for a, b in zip(times["so_0.01"], times["master_compiled"], strict=True)
         ),
+        "pc_over_gs_step": statistics.median(pc_ratios),
+        "pc_over_gs_long_runs": statistics.median(
+            a / b for a, b in zip(times["pc_0.01"], times["master_compiled"], strict=True)
+        ),
     }
     quiet_step = QUIET_FLOOR / steps  # the raw floor's time per step on a quiet machine [s]
     quiet = {
-        f"so_{h}": int(round(STOP / h)) * quiet_step * ratio["compiled_over_raw_floor"] * ratio["so_over_gs_step"]
+        f"{a}_{h}": int(round(STOP / h)) * quiet_step * ratio["compiled_over_raw_floor"] * ratio[f"{a}_over_gs_step"]
+        for a in ("so", "pc")
         for h in SO_STEPS
     }
     print(
@@ -217,20 +230,28 @@ def main() -> None:
     print("(b) a macro step, compiled, step 0.01:")
     print(f"    second-order / Gauss-Seidel, median of {args.pairs} alternating short runs: {r:.2f}   "
           f"(target <= 1.8: {verdict(r <= 1.8)}); spread {min(pair_ratios):.2f}-{max(pair_ratios):.2f}")  # fmt: skip
-    print(f"    in the long runs of (c): second-order {per['so_0.01']:6.1f} us, Gauss-Seidel "
-          f"{per['master_compiled']:6.1f} us a step, ratio {ratio['so_over_gs_long_runs']:.2f}")  # fmt: skip
-    print("(c) second-order against the monolithic solve_ivp reference (DOP853, rtol 1e-11):")
+    r = ratio["pc_over_gs_step"]
+    print(f"    predictor-corrector (rollback; before) / Gauss-Seidel: {r:.2f}   spread "
+          f"{min(pc_ratios):.2f}-{max(pc_ratios):.2f}")  # fmt: skip
+    print(f"    in the long runs of (c): second-order {per['so_0.01']:6.1f} us, predictor-corrector "
+          f"{per['pc_0.01']:6.1f} us, Gauss-Seidel {per['master_compiled']:6.1f} us a step; ratios "
+          f"{ratio['so_over_gs_long_runs']:.2f}, {ratio['pc_over_gs_long_runs']:.2f}")  # fmt: skip
+    print("(c) against the monolithic solve_ivp reference (DOP853, rtol 1e-11):")
     accuracy = {}
-    for h in (STEP, *SO_STEPS):
-        key = f"so_{h}"
-        res = results[key]
-        err = rel_error(res, solve_reference(scenario, t_eval=res.time))
-        accuracy[key] = {"step": h, "wall_time": med[key], "max_error": err}
-        accuracy[key]["quiet_estimate"] = quiet.get(key)
-        target = "" if h == STEP else (f"quiet-machine estimate {quiet[key]:.3f} s (target < 1e-3 in <= 0.3 s: "
-                  f"{verdict(err < 1e-3 and quiet[key] <= 0.3)})")  # fmt: skip
-        print(f"    step {h:<5g} {int(round(STOP / h)):6d} steps  {med[key]:6.3f} s (fastest {fastest[key]:.3f} s)  "
-              f"max error {err:.2e}   {target}")  # fmt: skip
+    for a, label in (("so", "second-order"), ("pc", "predictor-corrector")):
+        for h in (STEP, *SO_STEPS):
+            key = f"{a}_{h}"
+            res = results[key]
+            err = rel_error(res, solve_reference(scenario, t_eval=res.time))
+            accuracy[key] = {"algorithm": label, "step": h, "wall_time": med[key], "max_error": err}
+            accuracy[key]["quiet_estimate"] = quiet.get(key)
+            target = ""
+            if h != STEP:
+                target = f"quiet-machine estimate {quiet[key]:.3f} s"
+                if a == "so":
+                    target += f" (target < 1e-3 in <= 0.3 s: {verdict(err < 1e-3 and quiet[key] <= 0.3)})"
+            print(f"    {label:<19} step {h:<5g} {int(round(STOP / h)):6d} steps  {med[key]:6.3f} s (fastest "
+                  f"{fastest[key]:.3f} s)  max error {err:.2e}   {target}")  # fmt: skip
     gs = results["master_compiled"]
     gs_err = rel_error(gs, solve_reference(scenario, t_eval=gs.time))
     print(f"    Gauss-Seidel step {STEP}: {med['master_compiled']:6.3f} s  max error {gs_err:.2e}")
@@ -248,6 +269,7 @@ def main() -> None:
                     "fastest_s": fastest,
                     "quiet_estimate_s": quiet,
                     "pair_ratios": pair_ratios,
+                    "pc_ratios": pc_ratios,
                     "floor_ratios": floor_ratios,
                     "us_per_step": per,
                     "ratios": ratio,

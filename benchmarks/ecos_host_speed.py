@@ -8,9 +8,17 @@ threads; with and without --noParallel) against towfmu's master on the same four
 wall time and as CPU time (user + system of the child: on a shared machine the wall
 time also counts other processes' turns), with the system time apart (where
 pythonfmu's wrapper made and unmade a thread state per call). Target: ecos within
-2x of towfmu's master.
+2x of towfmu's master ("the pair FMU or the SSP").
 
-    python benchmarks/ecos_host_speed.py [--repeats 3] [--before DIR]
+Hosts: ecos on the SSP, with and without --noParallel, unpinned and pinned to one core
+(`taskset -c 0`), and ecos on the pair FMU (fmus/unstable_pair.fmu: the four FMUs in one
+container FMU, which calls them from the one host thread that steps it). ecos' worker
+threads spin while they wait (TBB); on a machine whose two vCPUs cost each other time
+(this project's KVM machine since 2026-12-15: ecospy and libcosim unpinned 5x slower than
+pinned, with towfmu's FMUs of before and after alike), the SSP's unpinned figures mostly
+measure that, and pinning, or the pair FMU, shows what the FMUs cost.
+
+    python benchmarks/ecos_host_speed.py [--repeats 3] [--before DIR] [--json FILE]
 
 --before DIR: also the FMUs in DIR/fmus (a towfmu checkout, e.g. `git archive
 layout-v1`, built there), run with PYTHONPATH=DIR. FMUs with pythonfmu's own binary
@@ -96,10 +104,12 @@ def check_ecos_runs(ecos: Path, ssp: Path, checkout: Path) -> None:
             sys.exit(f"error: ecos ran {ssp} with the FMUs not working (leading::y is all zeros)")
 
 
-def ecos_run(ecos: Path, ssp: Path, checkout: Path, parallel: bool) -> tuple[float, float, float]:
+def ecos_run(ecos: Path, ssp: Path, checkout: Path, parallel: bool, pinned: bool = False) -> tuple[float, float, float]:
+    """ecos on an SSP (with its parameter set "default") or on one FMU (the pair FMU)."""
     env = _env(ssp, checkout)
-    base = [str(ecos), "simulate", "--path", str(ssp), "--stepSize", str(STEP), "--noCsv"]
-    base += ["--parameterSet", "default", "-l", "warn"] + ([] if parallel else ["--noParallel"])
+    base = (["taskset", "-c", "0"] if pinned else []) + [str(ecos), "simulate", "--path", str(ssp)]
+    base += ["--stepSize", str(STEP), "--noCsv", "-l", "warn"]
+    base += (["--parameterSet", "default"] if ssp.suffix == ".ssp" else []) + ([] if parallel else ["--noParallel"])
     full = timed(base + ["--stopTime", str(STOP)], env)
     start = timed(base + ["--stopTime", "0.1"], env)  # 10 steps: the start-up (one step can trip ecos)
     return full[0] - start[0], full[1] - start[1], full[2] - start[2]
@@ -140,6 +150,7 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--before", type=Path, help="a towfmu checkout with its FMUs and SSPs built in DIR/fmus")
     parser.add_argument("--master-child", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--json", type=Path, help="also write the figures to this JSON file")
     args = parser.parse_args()
     if args.master_child:
         master_child()
@@ -152,17 +163,25 @@ def main() -> None:
     for _, fmu_dir in sets.values():
         if not (fmu_dir / "unstable.ssp").exists():
             sys.exit(f"error: {fmu_dir / 'unstable.ssp'}: missing; run build_fmus.py there first")
-    rows = {(s, w): [] for s in sets for w in ("ecos", "ecos --noParallel", "towfmu master (Jacobi)")}
+    pinning = shutil.which("taskset") is not None
+    hosts = ["ecos", "ecos --noParallel"] + (["ecos pinned", "ecos --noParallel pinned"] if pinning else [])
+    hosts += ["ecos, pair FMU", "towfmu master (Jacobi)"]
+    rows = {(s, w): [] for s in sets for w in hosts}
     with tempfile.TemporaryDirectory() as tmp:
         ecos = ecos_binary(Path(tmp))
         for checkout, fmu_dir in sets.values():
             check_ecos_runs(ecos, fmu_dir / "unstable.ssp", checkout)
         for _ in range(args.repeats):
             for s, (checkout, fmu_dir) in sets.items():
-                ssp = fmu_dir / "unstable.ssp"
-                rows[(s, "ecos")].append(ecos_run(ecos, ssp, checkout, True))
-                rows[(s, "ecos --noParallel")].append(ecos_run(ecos, ssp, checkout, False))
-                rows[(s, "towfmu master (Jacobi)")].append(master_run(checkout, fmu_dir))
+                ssp, pair = fmu_dir / "unstable.ssp", fmu_dir / "unstable_pair.fmu"
+                for w in hosts:
+                    if w.startswith("towfmu"):
+                        rows[(s, w)].append(master_run(checkout, fmu_dir))
+                    elif "pair" in w:
+                        if pair.exists():
+                            rows[(s, w)].append(ecos_run(ecos, pair, checkout, True))
+                    else:
+                        rows[(s, w)].append(ecos_run(ecos, ssp, checkout, "noParallel" not in w, "pinned" in w))
     steps = int(round(STOP / STEP))
     print(f"unstable.ssp, step {STEP}, {steps} macro steps, start-up subtracted, median of {args.repeats}:")
     print(
@@ -170,17 +189,31 @@ def main() -> None:
     )
     med = {}
     for (s, w), vals in rows.items():
+        if not vals:  # no pair FMU in that checkout
+            continue
         wall, cpu, system = (statistics.median(v[i] for v in vals) for i in range(3))
         med[(s, w)] = (wall, cpu)
         print(
             f"    {s:6s} {w:24s} {wall:8.3f} {wall / steps * 1e6:8.1f} {cpu:8.3f} {cpu / steps * 1e6:8.1f} "
             f"{system:8.3f}s"
         )
+    ratios = {}
     for s in sets:
         m = med[(s, "towfmu master (Jacobi)")]
-        for w in ("ecos", "ecos --noParallel"):
+        for w in hosts[:-1]:
+            if (s, w) not in med:
+                continue
             e = med[(s, w)]
-            print(f"    {s:6s} {w:18s}/ master: wall {e[0] / m[0]:5.2f}x, CPU {e[1] / m[1]:5.2f}x   (target <= 2x)")
+            ratios[f"{s}: {w}"] = {"wall": e[0] / m[0], "cpu": e[1] / m[1]}
+            print(f"    {s:6s} {w:24s}/ master: wall {e[0] / m[0]:5.2f}x, CPU {e[1] / m[1]:5.2f}x   (target <= 2x)")
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps({
+            "benchmark": "ecos_host_speed", "steps": steps, "repeats": args.repeats,
+            "load_average": os.getloadavg()[0],
+            "median": {f"{s}: {w}": {"wall": v[0], "cpu": v[1]} for (s, w), v in med.items()},
+            "ratios": ratios,
+        }, indent=1))  # fmt: skip
 
 
 if __name__ == "__main__":

@@ -89,3 +89,25 @@ def test_outputs_start_as_calculated(fmu_dir, name):
     for v in outputs:
         assert v.initial == "calculated" and v.start is None, v.name
     assert {u.variable.name for u in md.initialUnknowns} == {v.name for v in outputs}
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_state_derivatives_are_declared(fmu_dir, name):
+    """The hulls declare each rate output as the derivative of its state (the FMI ``derivative``
+    attribute, 1-based index, and ModelStructure/Derivatives in the same order), as the second-order
+    master needs them; the towline and controller have no states and declare none."""
+    md = read_model_description(str(fmu_path(name, fmu_dir)))
+    declared = {v.name: v.derivative.name for v in md.modelVariables if v.derivative is not None}
+    listed = [u.variable.name for u in md.derivatives]
+    if name.endswith("Hull"):
+        assert declared == {"v_dot": "v", "r_dot": "r", "psi_dot": "psi", "y_dot": "y"}
+        assert listed == ["v_dot", "r_dot", "psi_dot", "y_dot"]
+        # the index in the XML is the state's own position among the ScalarVariables
+        scalars = _root(fmu_dir, name).find("ModelVariables").findall("ScalarVariable")
+        names = [sv.get("name") for sv in scalars]
+        for sv in scalars:
+            index = sv.find("Real").get("derivative") if sv.find("Real") is not None else None
+            if index is not None:
+                assert names[int(index) - 1] == declared[sv.get("name")]
+    else:
+        assert declared == {} and listed == []

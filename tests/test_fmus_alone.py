@@ -192,6 +192,12 @@ def test_hull_derivative_outputs_equal_rhs(fmu_dir, identifier):
         x = inst.get(list(STATES))
         f = hull_rhs(other, role, 0.4, new_inputs["tension"], new_inputs["gamma"], new_inputs["delta"])
         np.testing.assert_allclose(inst.get(dots), f(0.0, x), rtol=1e-12, atol=1e-16)
+        # Read in any order and any subset (one evaluation of the rates answers the group): the
+        # same numbers as one at a time.
+        one_by_one = [inst.get([d])[0] for d in dots]
+        assert inst.get(dots[::-1]) == one_by_one[::-1]
+        assert inst.get(["y_dot", "psi_dot"]) == [one_by_one[3], one_by_one[2]]
+        assert inst.get(["y_dot", "y", "v_dot"]) == [one_by_one[3], x[3], one_by_one[0]]
 
 
 def test_rudder_moves_only_the_leading_hull(fmu_dir):

@@ -12,7 +12,7 @@ import pytest
 
 import towfmu.interrupts as interrupts
 from towfmu.master import Execution, hotloop
-from towfmu.master.algorithms import GaussSeidel, Jacobi, SecondOrder
+from towfmu.master.algorithms import GaussSeidel, Jacobi, PredictorCorrector, SecondOrder
 from towfmu.master.observers import Observer
 from towfmu.scenario import GAIN_NAMES, load_scenario, parse_scenario
 from towfmu.system import towing_pair
@@ -24,7 +24,8 @@ ALGORITHMS = {
     "jacobi": lambda: Jacobi(initial_propagation=True),
     "jacobi-ecos": lambda: Jacobi(initial_propagation=False),
     "second-order": SecondOrder,
-    "second-order-x2": lambda: SecondOrder(corrections=2),
+    "predictor-corrector": PredictorCorrector,
+    "predictor-corrector-x2": lambda: PredictorCorrector(corrections=2),
 }
 
 
@@ -86,7 +87,7 @@ def wrong_sign(sc):
     return parse_scenario(data)
 
 
-@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi", "second-order"])
+@pytest.mark.parametrize("algorithm", ["gauss-seidel", "jacobi", "second-order", "predictor-corrector"])
 def test_same_early_stop(fmu_dir, scenarios, algorithm):
     """A guard stop (the towline past 90 degrees) or a refused step (Jacobi: the towline FMU
     refuses the step after): the same message, step, time and data in both loops."""
@@ -97,11 +98,13 @@ def test_same_early_stop(fmu_dir, scenarios, algorithm):
     assert out[True][1] == out[False][1]
 
 
-def test_a_refused_step_frees_the_states_and_the_run_goes_on(fmu_dir, scenarios):
-    """Second-order past 90 degrees with the guard lifted: an FMU refuses a step inside the
-    rollback; the compiled loop reports it like the Python loop and the execution stays usable."""
+@pytest.mark.parametrize("algorithm", ["second-order", "predictor-corrector"])
+def test_a_refused_step_frees_the_states_and_the_run_goes_on(fmu_dir, scenarios, algorithm):
+    """Past 90 degrees with the guard lifted: an FMU refuses a step (for the predictor-corrector
+    inside the rollback, with FMU states held); the compiled loop reports it like the Python loop
+    and the execution stays usable."""
     system = dataclasses.replace(towing_pair(wrong_sign(scenarios("stable"))), guards=())
-    out = both(system, fmu_dir, 20.0, 0.01, "second-order", every=10)
+    out = both(system, fmu_dir, 20.0, 0.01, algorithm, every=10)
     r = out[True][0]
     assert not r.completed and r.failure is not None and "fmi2DoStep" in r.message, r.message
     assert (r.failure.instance, r.failure.function, r.failure.status) == (

@@ -71,15 +71,32 @@ def test_gauss_seidel_first_order(run, name):
     assert np.all(orders <= 1.2), (errors, orders)  # first order, not better
 
 
+@pytest.mark.parametrize("algorithm", ["second-order", "predictor-corrector"])
 @pytest.mark.parametrize("name", ["stable", "unstable"])
-def test_second_order_second_order(run, name):
-    errors = np.array([run(name, "second-order", h)[1] for h in STEPS])
+def test_second_order_second_order(run, name, algorithm):
+    errors = np.array([run(name, algorithm, h)[1] for h in STEPS])
     orders = np.log2(errors[:-1] / errors[1:])
-    print(f"\n{name} second-order errors {errors} orders {orders}")
+    print(f"\n{name} {algorithm} errors {errors} orders {orders}")
     assert errors[0] < 1e-3
     assert np.all(orders >= 1.8), (errors, orders)
     # ... and it beats Gauss-Seidel by far at every step size
-    assert all(run(name, "second-order", h)[1] < 0.05 * run(name, "gauss-seidel", h)[1] for h in STEPS)
+    assert all(run(name, algorithm, h)[1] < 0.05 * run(name, "gauss-seidel", h)[1] for h in STEPS)
+
+
+def test_derivative_extrapolation_needs_declared_derivatives(fmu_dir, scenario):
+    """Second-order reads the rates the model descriptions declare (FMI ``derivative``); a hull
+    whose FMU declared none is refused with a message naming it and the way out."""
+    with Execution(towing_pair(scenario("stable")), fmu_dir) as ex:
+        c = ex.coupling
+        declared = {n.name: (n.rates.names, [n.outputs.names[i] for i, _ in n.extrapolated]) for n in c.dynamic}
+        assert declared == {
+            "leading": (("y_dot", "psi_dot", "v_dot", "r_dot"), ["y", "psi", "v", "r"]),
+            "trailing": (("y_dot", "psi_dot"), ["y", "psi"]),  # v2, r2 are recorded, not connected
+        }
+        lead = c.nodes["leading"]
+        lead.missing_rates = ("psi",)  # as if LeadingHull.fmu declared no derivative of psi
+        with pytest.raises(SimulationError, match="leading's outputs psi .*'predictor-corrector'"):
+            ex.run(1.0, 0.1, "second-order")
 
 
 # ----------------------------------------------------------------------------- (b) other data
@@ -302,7 +319,7 @@ def test_algebraic_loop_is_refused(fmu_dir):
 
 # ----------------------------------------------------------------------------- (f) the docs' accuracy table
 
-ACCURACY_ROW = re.compile(r"^\| (stable|unstable) \| (gauss-seidel|second-order) \| (.+) \|$", re.M)
+ACCURACY_ROW = re.compile(r"^\| (stable|unstable) \| (gauss-seidel|second-order|predictor-corrector) \| (.+) \|$", re.M)
 
 
 def test_docs_accuracy_table_is_these_runs(run):
@@ -315,7 +332,8 @@ def test_docs_accuracy_table_is_these_runs(run):
                                                   enumerate(STEPS)) + " | order |"  # fmt: skip
     assert header in text, header
     rows = {(m.group(1), m.group(2)): [c.strip() for c in m.group(3).split("|")] for m in ACCURACY_ROW.finditer(text)}
-    assert set(rows) == {(n, a) for n in ("stable", "unstable") for a in ("gauss-seidel", "second-order")}
+    algorithms = ("gauss-seidel", "second-order", "predictor-corrector")
+    assert set(rows) == {(n, a) for n in ("stable", "unstable") for a in algorithms}
     for (name, algorithm), cells in rows.items():
         errors = np.array([run(name, algorithm, h)[1] for h in STEPS])
         orders = np.log2(errors[:-1] / errors[1:])

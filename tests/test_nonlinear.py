@@ -13,6 +13,7 @@ import pytest
 from conftest import number_after
 
 from towfmu.cli.limit_cycle import main, parse_tc
+from towfmu.engines.reference import solve_reference
 from towfmu.master.execution import SimulationResult
 from towfmu.nonlinear import (
     basin_edge,
@@ -164,8 +165,16 @@ def test_saturated_cycle_cosim_against_reference(unstable, fmu_dir, generated_bl
         assert r.verdict.saturated and 0.1 < r.verdict.saturated_fraction < 0.25
         assert r.verdict.amplitude["delta"] == pytest.approx(0.4)
     a, b = co.verdict, ref.verdict
+    # The adaptive extension may stop the two runs a segment apart (here 600 and 512), and y1 still
+    # converges slowly there (its last-period swing is 0.0504 at t = 512, 0.0526 at 600, in both):
+    # the swings are compared over the same last period of the co-simulation's run.
+    t = co.result.time
+    reference = solve_reference(sc, t_eval=t)
+    last = t > t[-1] - a.period
     for k in ("y1", "psi1", "psi2", "gamma"):
-        assert a.amplitude[k] == pytest.approx(b.amplitude[k], rel=5e-3), k
+        ours, theirs = 0.5 * np.ptp(co.result[k][last]), 0.5 * np.ptp(reference[k][last])
+        assert ours == pytest.approx(theirs, rel=5e-3), k
+        assert a.amplitude[k] == pytest.approx(ours, rel=1e-2), k  # the verdict's is that swing
     assert a.period == pytest.approx(b.period, rel=2e-3)
     assert b.period == pytest.approx(ref.linear.period, rel=0.01)
     doc = generated_block("saturated_cycle")  # docs/validation.md: this co-simulation

@@ -324,7 +324,7 @@ BAD = [
         "simulation.master",
         "unknown master 'gauss_seidel'; did you mean 'gauss-seidel'?",
     ),
-    ("simulation.master", "rk4", "simulation.master", "known: second-order, gauss-seidel, jacobi"),
+    ("simulation.master", "rk4", "simulation.master", "known: second-order, gauss-seidel, jacobi, predictor-corrector"),
     # initial towline past 90 degrees
     ("initial", {"y2": 1.3}, "initial", "the towline starts at or past 90 degrees: sin(gamma) = 1.08333"),
     ("initial", {"y1": 1.2}, "initial", "sin(gamma) = -1"),
@@ -482,7 +482,7 @@ def test_cli_no_arguments(capsys: pytest.CaptureFixture[str]) -> None:
 
 
 def test_all_masters_known() -> None:
-    assert MASTERS == ("second-order", "gauss-seidel", "jacobi")
+    assert MASTERS == ("second-order", "gauss-seidel", "jacobi", "predictor-corrector")
 
 
 def test_simulation_defaults() -> None:

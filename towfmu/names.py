@@ -21,4 +21,4 @@ SIGNAL_NAMES = (*STATE_NAMES, "delta", "gamma")
 #: The full-state feedback gains: delta = -(k_psi psi1 + k_v v1 + k_r r1 + k_y y1).
 GAIN_NAMES = ("k_psi", "k_v", "k_r", "k_y")
 #: The co-simulation master algorithms (:mod:`towfmu.master.algorithms`); the first is the default.
-MASTER_NAMES = ("second-order", "gauss-seidel", "jacobi")
+MASTER_NAMES = ("second-order", "gauss-seidel", "jacobi", "predictor-corrector")

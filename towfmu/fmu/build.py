@@ -116,15 +116,18 @@ def _complete_model_description(xml_bytes: bytes, spec: FmuSpec) -> bytes:
     root = ET.fromstring(xml_bytes)
     specs = {v.name: v for v in spec.component().variables()}
     variables = root.find("ModelVariables")
-    index = {}  # name -> 1-based index
-    for i, sv in enumerate(variables.findall("ScalarVariable"), start=1):
+    scalars = variables.findall("ScalarVariable")
+    index = {sv.get("name"): i for i, sv in enumerate(scalars, start=1)}  # name -> 1-based index
+    for sv in scalars:
         name = sv.get("name")
-        index[name] = i
         real = sv.find("Real")
         if real is not None and name in specs:
             real.set("unit", specs[name].unit)
             if specs[name].unit not in UNIT_DEFINITIONS:
                 raise BuildError(f"{spec.model_identifier}.{name}: unit {specs[name].unit!r} is not defined")
+        if real is not None and name in specs and specs[name].derivative_of:
+            # FMI 2.0: derivative = the 1-based index of the variable this one is the derivative of
+            real.set("derivative", str(index[specs[name].derivative_of]))
         if sv.get("causality") == "output" and sv.get("initial") == "exact":
             # pythonfmu declares these (the states, the towline's tension) initial="exact"
             # with start 0, but their initial values are computed from parameters (y_start,
@@ -154,6 +157,13 @@ def _complete_model_description(xml_bytes: bytes, spec: FmuSpec) -> bytes:
         for v in outputs:
             deps = " ".join(str(index[d]) for d in v.depends_on)
             ET.SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": deps})
+        rates = [v for v in outputs if v.derivative_of]
+        if rates:
+            # The states' derivatives (FMI 2.0, 2.2.8), listed for co-simulation too so that a master
+            # can find them; no dependencies attribute: they depend on the states and the inputs.
+            node = ET.SubElement(structure, "Derivatives")
+            for v in rates:
+                ET.SubElement(node, "Unknown", {"index": str(index[v.name])})
         # Every output is calculated during initialisation, from inputs and parameters; with no
         # dependencies attribute an initial unknown depends on all of them (FMI 2.0, 3.4.8).
         node = ET.SubElement(structure, "InitialUnknowns")

@@ -28,6 +28,10 @@ Sway and yaw of one hull, nondimensional (lengths in ship lengths L, time in T =
   psi' = r
   y'   = u sin(psi) + v cos(psi)
 
+The outputs v_dot, r_dot, psi_dot, y_dot are these rates at the current state and inputs; the model
+description declares each as the derivative of its state (the FMI derivative attribute, and
+ModelStructure/Derivatives), so a master can extrapolate the outputs across a step with them.
+
 """
 
 MODELS = {

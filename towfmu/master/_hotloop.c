@@ -31,6 +31,7 @@ enum {
     OP_GETSTATE = 6,  /* fmi2GetFMUstate(c, (void **)p1) */
     OP_SETSTATE = 7,  /* fmi2SetFMUstate(c, *(void **)p1) */
     OP_FREESTATE = 8, /* fmi2FreeFMUstate(c, (void **)p1); *(void **)p1 = NULL */
+    OP_EXTRAPOLATE = 9, /* for i < n: *dst[i] = *dst[i] + h * *src[i]   (as OP_COPY's pointers) */
 };
 
 enum { RUN_DONE = 0, RUN_FMI_FAILED = 1, RUN_GUARD = 2, RUN_STOPPED = 3 };
@@ -99,6 +100,11 @@ static long long run_ops(const tf_instance *insts, const tf_op *ops, long long n
             s = ((fmi2_get_state_t)in->free_state)(in->component, (void **)o->p1);
             *(void **)o->p1 = NULL;
             break;
+        case OP_EXTRAPOLATE: {
+            double **dst = (double **)o->p1, **src = (double **)o->p2;
+            for (long long j = 0; j < o->n; j++) *dst[j] = *dst[j] + h * *src[j];
+            break;
+        }
         default:
             s = 3; /* an unknown op is a master bug: report it as an error */
         }

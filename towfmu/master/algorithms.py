@@ -12,11 +12,21 @@ algorithm without ``program`` runs in the Python loop.
   libcosim and ecos do; ``initial_propagation`` chooses whether the initial
   outputs are propagated through the connections before the first step
   (libcosim) or the inputs keep their start values (ecos).
-- SecondOrder (default): a predictor-corrector. The dynamic instances are
-  saved (FMU get state), stepped with the inputs of the start of the step,
-  the feedthrough instances evaluated at the predicted end, then the dynamic
-  instances are rolled back and stepped again holding the mean of the start
-  and predicted end inputs (a trapezoidal hold: second order in h).
+- SecondOrder (default): extrapolation with the FMUs' own derivatives. At t the
+  dynamic instances' connected outputs are moved to t + h along their time
+  derivatives (the variables the model description declares as their
+  ``derivative``, read with the inputs at t: explicit Euler, O(h^2)), the
+  feedthrough instances are evaluated there, and each dynamic instance takes ONE
+  step holding the mean of the start and predicted end inputs (a trapezoidal
+  hold: second order in h). No rollback: every instance steps once, as in
+  Gauss-Seidel, at the cost of one more fmi2GetReal per dynamic instance and
+  one more feedthrough evaluation.
+- PredictorCorrector: the same trapezoidal hold for FMUs that declare no
+  derivatives but can get and set their state: the dynamic instances are saved
+  (fmi2GetFMUstate), stepped with the inputs of the start of the step, the
+  feedthrough instances evaluated at the predicted end, then the dynamic
+  instances are rolled back and stepped again with the mean inputs
+  (``corrections`` times). Twice the hull steps of the others.
 """
 
 from __future__ import annotations
@@ -99,7 +109,64 @@ class Jacobi(Algorithm):
 
 
 class SecondOrder(Algorithm):
+    """Second order in h with one step of each instance: the predictor extrapolates the dynamic
+    instances' connected outputs with their declared time derivatives (see the module docstring)."""
+
     name = "second-order"
+
+    def requirements(self, c: Coupling) -> None:
+        from towfmu.errors import SimulationError
+
+        for node in c.dynamic:
+            if node.missing_rates:
+                raise SimulationError(
+                    f"the second-order coupling extrapolates {node.name}'s outputs "
+                    f"{', '.join(node.missing_rates)} with their time derivatives, but its FMU declares none "
+                    "(no derivative attribute in its model description); use master 'predictor-corrector' "
+                    "(the FMU must get/set its state) or 'gauss-seidel'"
+                )
+
+    def step(self, c: Coupling, t: float, h: float) -> None:
+        # The feedthrough instances step first, with their inputs at t (FMI: inputs set before
+        # doStep hold at the start of the step); the predictor then evaluates them at t + h.
+        for node in c.feedthrough:
+            node.instance.do_step(t, h)
+        predicted = [node for node in c.dynamic if node.rates is not None]
+        start_inputs = [list(node.inputs.values) for node in c.dynamic]  # u(t), set at the last exchange
+        for node in predicted:
+            node.instance.read(node.rates)  # at x(t) and u(t)
+            node.extrapolate(h)
+        c.propagate()
+        for node, u0 in zip(c.dynamic, start_inputs, strict=True):
+            node.pull()
+            vals = node.inputs.values
+            for i, a in enumerate(u0):
+                vals[i] = 0.5 * (a + vals[i])
+            node.instance.write(node.inputs)
+            node.instance.do_step(t, h)
+        c.exchange()
+
+    def program(self, b, c: Coupling) -> None:
+        for node in c.feedthrough:
+            b.step(node)
+        predicted = [node for node in c.dynamic if node.rates is not None]
+        start_inputs = [b.save_inputs(node) for node in c.dynamic]
+        for node in predicted:
+            b.read_port(node.instance, node.rates)
+            b.extrapolate(node)
+        b.propagate()
+        for node, u0 in zip(c.dynamic, start_inputs, strict=True):
+            b.pull(node)
+            b.mean_inputs(node, u0)
+            b.write(node)
+            b.step(node)
+        b.exchange()
+
+
+class PredictorCorrector(Algorithm):
+    """The trapezoidal hold by rollback, for FMUs without derivatives (see the module docstring)."""
+
+    name = "predictor-corrector"
 
     def __init__(self, corrections: int = 1) -> None:
         if corrections < 1:
@@ -112,8 +179,8 @@ class SecondOrder(Algorithm):
         for node in c.dynamic:
             if not node.instance.can_get_set_state:
                 raise SimulationError(
-                    f"the second-order coupling rolls {node.name} back, but its FMU cannot get/set its state; "
-                    "use master 'gauss-seidel'"
+                    f"the predictor-corrector coupling rolls {node.name} back, but its FMU cannot get/set its "
+                    "state; use master 'second-order' (with FMUs that declare derivatives) or 'gauss-seidel'"
                 )
 
     def step(self, c: Coupling, t: float, h: float) -> None:
@@ -171,6 +238,7 @@ ALGORITHMS: Dict[str, Type[Algorithm]] = {
     GaussSeidel.name: GaussSeidel,
     Jacobi.name: Jacobi,
     SecondOrder.name: SecondOrder,
+    PredictorCorrector.name: PredictorCorrector,
 }
 
 

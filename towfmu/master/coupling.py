@@ -18,8 +18,8 @@ Everything the hot loop touches is prebuilt here: ports (ctypes arrays) and
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
-from typing import Dict, List, Mapping, Sequence, Tuple
+from dataclasses import dataclass, field
+from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
 from towfmu.errors import SimulationError
 from towfmu.master.fmu_instance import FmuInstance, Port
@@ -38,12 +38,26 @@ class Node:
     inputs: Port  # every connected input
     links: List[Link]
     feedthrough: bool
+    #: The time derivatives of the outputs other instances read (their ``derivative`` variables),
+    #: or None when an FMU declares no derivative for one of them (see ``missing_rates``).
+    rates: Optional[Port] = None
+    #: (output slot, rate slot): output += h * rate extrapolates it across a step of h.
+    extrapolated: List[Tuple[int, int]] = field(default_factory=list)
+    #: The connected outputs whose FMU declares no time derivative.
+    missing_rates: Tuple[str, ...] = ()
 
     def pull(self) -> None:
         """Copy the connected sources' cached values into this node's input array."""
         vals = self.inputs.values
         for i, src, j in self.links:
             vals[i] = src[j]
+
+    def extrapolate(self, h: float) -> None:
+        """Move the cached connected outputs from t to t + h along the rates read at t
+        (explicit Euler: O(h^2), enough for a trapezoidal hold of the inputs they feed)."""
+        out, rate = self.outputs.values, self.rates.values
+        for i, j in self.extrapolated:
+            out[i] = out[i] + h * rate[j]
 
 
 def _depends_on_inputs(instance: FmuInstance, output: str) -> bool:
@@ -112,6 +126,9 @@ class Coupling:
         ft_edges = {a: {b for b in bs if self.nodes[b].feedthrough} for a, bs in edges.items()}
         self.feedthrough: List[Node] = [self.nodes[n] for n in _topological(ft_names, ft_edges)]
         self.dynamic: List[Node] = [node for node in self.nodes.values() if not node.feedthrough]
+        sources = {c.source for c in system.connections}
+        for node in self.dynamic:
+            self._plan_rates(node, [o for o in node.outputs.names if (node.name, o) in sources])
         self.all: List[Node] = list(self.nodes.values())
         self.guards = [
             (
@@ -126,6 +143,16 @@ class Coupling:
         self.signal_slots = [
             (self.nodes[i].outputs.values, self.nodes[i].outputs.names.index(v)) for i, v in system.signals.values()
         ]
+
+    @staticmethod
+    def _plan_rates(node: Node, connected: Sequence[str]) -> None:
+        """The rate port of a dynamic node's connected outputs, from the FMU's derivative variables."""
+        rates = [node.instance.info(o).derivative for o in connected]
+        node.missing_rates = tuple(o for o, d in zip(connected, rates, strict=True) if d is None)
+        if node.missing_rates or not connected:
+            return
+        node.rates = node.instance.port(rates)
+        node.extrapolated = [(node.outputs.names.index(o), j) for j, o in enumerate(connected)]
 
     @property
     def order(self) -> List[str]:

@@ -94,6 +94,9 @@ class VariableInfo:
     type: str
     causality: str
     dependencies: Optional[Tuple[str, ...]]  # outputs: inputs they depend on; None: unknown (all)
+    #: The variable that is this one's time derivative (the model description's ``derivative``
+    #: attribute, read the other way round), or None.
+    derivative: Optional[str] = None
 
 
 class Port:
@@ -138,8 +141,11 @@ class FmuInstance:
         for unknown in md.outputs:
             d = unknown.dependencies
             deps[unknown.variable.name] = None if d is None else tuple(v.name for v in d)
+        rate_of = {v.derivative.name: v.name for v in md.modelVariables if v.derivative is not None}
         for v in md.modelVariables:
-            self.variables[v.name] = VariableInfo(v.name, v.valueReference, v.type, v.causality, deps.get(v.name))
+            self.variables[v.name] = VariableInfo(
+                v.name, v.valueReference, v.type, v.causality, deps.get(v.name), rate_of.get(v.name)
+            )
         self.can_get_set_state = bool(md.coSimulation.canGetAndSetFMUstate)
         self.failure: Optional[FmuCallError] = None
         self.state = FREED

@@ -33,7 +33,7 @@ from towfmu.master.fmu_instance import FMICallException, FmuInstance
 
 SOURCE = Path(__file__).with_name("_hotloop.c")
 
-OP_GET, OP_SET, OP_STEP, OP_COPY, OP_SAVE, OP_MEAN, OP_GETSTATE, OP_SETSTATE, OP_FREESTATE = range(9)
+OP_GET, OP_SET, OP_STEP, OP_COPY, OP_SAVE, OP_MEAN, OP_GETSTATE, OP_SETSTATE, OP_FREESTATE, OP_EXTRAPOLATE = range(10)
 RUN_DONE, RUN_FMI_FAILED, RUN_GUARD, RUN_STOPPED = range(4)
 _FMI_NAMES = {
     OP_GET: "fmi2GetReal",
@@ -198,19 +198,30 @@ class ProgramBuilder:
         port = node.inputs
         self._op(OP_SET, node.instance, port.n, ctypes.addressof(port.vr), ctypes.addressof(port.values))
 
-    def pull(self, node: Node) -> None:
-        if not node.links:
-            return
-        n = len(node.links)
+    def _pointers(self, pairs) -> Tuple[int, int]:
+        """Two arrays of double* from ((dst array, slot), (src array, slot)) pairs: their addresses."""
+        n = len(pairs)
         dst = (ctypes.c_void_p * n)()
         src = (ctypes.c_void_p * n)()
         size = ctypes.sizeof(ctypes.c_double)
-        base = ctypes.addressof(node.inputs.values)
-        for k, (i, source, j) in enumerate(node.links):
-            dst[k] = base + i * size
-            src[k] = ctypes.addressof(source) + j * size
+        for k, ((d, i), (s, j)) in enumerate(pairs):
+            dst[k] = ctypes.addressof(d) + i * size
+            src[k] = ctypes.addressof(s) + j * size
         self.keep += [dst, src]
-        self._op(OP_COPY, node.instance, n, ctypes.addressof(dst), ctypes.addressof(src))
+        return ctypes.addressof(dst), ctypes.addressof(src)
+
+    def pull(self, node: Node) -> None:
+        if not node.links:
+            return
+        vals = node.inputs.values
+        dst, src = self._pointers([((vals, i), (source, j)) for i, source, j in node.links])
+        self._op(OP_COPY, node.instance, len(node.links), dst, src)
+
+    def extrapolate(self, node: Node) -> None:
+        """Node.extrapolate(h): output += h * rate for each extrapolated output."""
+        out, rate = node.outputs.values, node.rates.values
+        dst, src = self._pointers([((out, i), (rate, j)) for i, j in node.extrapolated])
+        self._op(OP_EXTRAPOLATE, node.instance, len(node.extrapolated), dst, src)
 
     def read_port(self, instance: FmuInstance, port) -> None:
         """fmi2GetReal of any prebuilt port of an instance of the coupling."""
@@ -245,7 +256,7 @@ class ProgramBuilder:
             self.pull(node)
             self.write(node)
 
-    # second-order helpers
+    # second-order and predictor-corrector helpers
     def save_inputs(self, node: Node):
         """Copy the node's input values into a new buffer (returned)."""
         buf = (ctypes.c_double * node.inputs.n)()

@@ -34,8 +34,9 @@ CHECK_RATIO = 0.9
 
 #: Default communication step of :func:`limit_cycle` [time units]. Against the monolithic reference
 #: the second-order master's coupling error (second order in the step) is, on the stable cycle at
-#: l = 4, xp1 = 0, xp2 = 0.25, TC = 3.6: 0.6% in amplitude and 0.03% in period at 0.04 (0.15% and
-#: 0.01% at 0.02); on the saturated cycle at T = 0.02, TC = 8: 0.1% and 0.1% (tests/test_nonlinear.py).
+#: l = 4, xp1 = 0, xp2 = 0.25, TC = 3.7: 0.1% in amplitude and 0.006% in period at 0.04 (0.03% and
+#: 0.001% at 0.02; the predictor-corrector: 0.37% and 0.03% at 0.04); on the saturated cycle at
+#: T = 0.02, TC = 8: 0.25% and 0.02% (tests/test_nonlinear.py checks 1% and 0.5%).
 DEFAULT_STEP = 0.04
 
 # --------------------------------------------------------------------------- one long run

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from operator import itemgetter
 from typing import List, Optional, Sequence, Tuple
 
 from .descriptions import HULL_COEFFICIENTS, HULL_SCALE, HULL_STATES, RATE_UNITS, RUDDER_COEFFICIENTS
@@ -30,6 +31,10 @@ from .units import Scale
 MAX_SUBSTEPS = 20_000  # a doStep needing more RK4 substeps is refused (fmi2Discard) before any work
 
 
+#: The hull's rate outputs, in the order Hull.rates() returns them.
+_RATE_OUTPUTS = tuple(f"{s}_dot" for s in HULL_STATES)
+
+
 class StepRefused(Exception):
     """A communication step the component will not take as asked (fmi2Discard): nothing changed."""
 
@@ -39,7 +44,10 @@ class VariableSpec:
     """One FMI variable: causality in {parameter, input, output};
     variability in {fixed, tunable, continuous, discrete}; type 'Real',
     'Integer' or 'Boolean'; depends_on lists, for an output, the inputs it
-    depends on directly (feedthrough), () for none."""
+    depends on directly (feedthrough), () for none; derivative_of names the
+    variable this one is the time derivative of ("" for none: the model
+    description's ``derivative`` attribute, which a master may use to
+    extrapolate that variable across a step)."""
 
     name: str
     causality: str
@@ -48,6 +56,7 @@ class VariableSpec:
     variability: str = "continuous"
     type: str = "Real"
     depends_on: Tuple[str, ...] = ()
+    derivative_of: str = ""
 
 
 def _param(name: str, description: str, unit: str = "1") -> VariableSpec:
@@ -128,10 +137,24 @@ class Hull:
                 f"Time derivative of {s} at the current state and inputs",
                 RATE_UNITS[s],
                 depends_on=inputs,
+                derivative_of=s,
             )
             for s in HULL_STATES
         ]
         return specs
+
+    def real_reader(self, names: Sequence[str]):
+        """A function model -> values of these outputs that evaluates the rates once, when every
+        name is a rate output (``v_dot``, ...: fmi2GetReal of all four would call rates() four
+        times through the properties); None for any other group."""
+        try:
+            picks = [_RATE_OUTPUTS.index(n) for n in names]
+        except ValueError:
+            return None
+        pick = itemgetter(*picks)
+        if len(picks) == 1:
+            return lambda model: [pick(model.rates())]
+        return lambda model: list(pick(model.rates()))
 
     def _coefficients(self):
         return hull_coefficients(
@@ -181,6 +204,11 @@ class Hull:
 
     def rates(self) -> Tuple[float, float, float, float]:
         """(dv/dt [m/s2], dr/dt [rad/s2], dpsi/dt [rad/s], dy/dt [m/s]) at the current state and inputs."""
+        if self._unit and self._c is not None:  # every factor is 1 (the thesis' case): nothing to convert
+            rY, rN = self._rudder_load()
+            return hull_rates(
+                self._c, self.role, self.attachment, self.tension, self.gamma, rY, rN, self.v, self.r, self.psi
+            )
         c = self._c or self._coefficients()
         fl, _ft, fv, fr, fF, fdv, fdr, fdpsi, fdy = self._f if self._c else self._factors()
         rY, rN = self._rudder_load()

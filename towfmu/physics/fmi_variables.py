@@ -115,6 +115,23 @@ def _assigner(names: Tuple[str, ...]) -> Callable:
     return assign
 
 
+def _attribute_reader(names: Sequence[str]) -> Callable:
+    """f(model) -> [model.<name> for name in names] (one attrgetter call)."""
+    if len(names) == 1:
+        one = attrgetter(names[0])
+
+        def getter(model):
+            return [one(model)]
+
+    else:
+        many = attrgetter(*names)
+
+        def getter(model):
+            return list(many(model))
+
+    return getter
+
+
 def _fmt(value: Any) -> str:
     return f"{value:.17g}" if isinstance(value, float) else repr(value)
 
@@ -331,18 +348,8 @@ class FmiCore:
             names = [self._real_names[vr] for vr in key]
         except KeyError:
             return None
-        if len(names) == 1:
-            one = attrgetter(names[0])
-
-            def getter(model):
-                return [one(model)]
-
-        else:
-            many = attrgetter(*names)
-
-            def getter(model):
-                return list(many(model))
-
+        reader = getattr(self.model, "real_reader", None)  # a component's own reader of a group
+        getter = (reader(names) if reader is not None else None) or _attribute_reader(names)
         self._get_cache[key] = getter
         return getter
 
