@@ -558,7 +558,10 @@ def supercritical_cycles() -> str:
               + [("unstable", SUPER, 3.755, SUPER_START, {**opts, "fmu_dir": ROOT / "fmus"}),
                  ("unstable", SUPER, 3.75, 2.0, {**opts, "fmu_dir": ROOT / "fmus"})])  # fmt: skip
     co, beyond, large = co[: len(SUPER_TC)], co[-2], co[-1]
-    ref = _map(_motion, [("unstable", SUPER, tc, SUPER_START, {**opts, "engine": "reference"}) for tc in SUPER_TC])
+    ref = _map(_motion, [("unstable", SUPER, tc, SUPER_START, {**opts, "engine": "reference"}) for tc in SUPER_TC]
+               + [("unstable", SUPER, SUPER_TC[-1], 2.0, {**opts, "engine": "reference"})])  # fmt: skip
+    ref, large_ref = ref[:-1], ref[-1]
+    outcome = {"limit cycle": "settles on the cycle", "diverges": "diverges", "decays": "decays"}
     lines = [
         "  | TC | A(y2) cosim | A(y2) reference | A(y2) normal form | period (cosim / normal form) |",
         "  |---|---|---|---|---|",
@@ -581,8 +584,10 @@ def supercritical_cycles() -> str:
         f"  * The cycle is destroyed between TC = {SUPER_TC[-1]:g} and 3.755 (at 3.755 the motion "
         f"{beyond['verdict']}), when its towline angle\n    reaches 90° ({np.degrees(co[-1]['max_gamma']):.1f}° "
         f"at {SUPER_TC[-1]:g}).\n"
-        f"  * At TC = {SUPER_TC[-1]:g} the large start y1(0) = 2 {large['verdict']} while the small start "
-        f"settles on the cycle.\n"
+        f"  * At TC = {SUPER_TC[-1]:g} the large start y1(0) = 2 {outcome.get(large['verdict'], large['verdict'])} "
+        f"(the reference: {outcome.get(large_ref['verdict'], large_ref['verdict'])}; towline angle up to "
+        f"{np.degrees(large['max_gamma']):.1f}°)"
+        f"{', like the small start' if large['verdict'] == 'limit cycle' else ', while the small start settles on it'}.\n"
         f"  * The stability check's Floquet exponent near TC_crit is −2μ, as the normal form predicts:\n"
         f"    {floquet:+.3g} at {SUPER_TC[0]:g}, against −2μ = {-2 * mu:+.3g}.\n".replace("-0", "−0")
     )
