@@ -99,6 +99,41 @@ def test_derivative_extrapolation_needs_declared_derivatives(fmu_dir, scenario):
             ex.run(1.0, 0.1, "second-order")
 
 
+def _without_derivatives(src, dst):
+    """A copy of an FMU whose model description declares no derivatives (an FMU of another tool,
+    or one of towfmu's from an earlier build)."""
+    import zipfile
+
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(dst, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item.filename)
+            if item.filename == "modelDescription.xml":
+                text = re.sub(r' derivative="\d+"', "", data.decode())
+                data = re.sub(r"<Derivatives>.*?</Derivatives>", "", text, flags=re.S).encode()
+            zout.writestr(item, data)
+
+
+def test_fmus_without_derivatives_run_with_the_predictor_corrector(fmu_dir, scenario, tmp_path):
+    """The second-order coupling refuses a hull FMU that declares no derivatives, naming the outputs,
+    the rebuild and the other masters; the predictor-corrector runs it, with the same numbers."""
+    import shutil
+
+    for name in ("TrailingHull", "Towline", "Controller"):
+        shutil.copy(fmu_dir / f"{name}.fmu", tmp_path)
+    _without_derivatives(fmu_dir / "LeadingHull.fmu", tmp_path / "LeadingHull.fmu")
+    system = towing_pair(scenario("unstable"))
+    with Execution(system, tmp_path) as ex:
+        assert ex.coupling.nodes["leading"].missing_rates == ("y", "psi", "v", "r")
+        ex.initialize()
+        with pytest.raises(SimulationError, match="leading's outputs y, psi, v, r .*rebuild.*'predictor-corrector'"):
+            ex.run(2.0, 0.02, "second-order")
+        ours = ex.run(2.0, 0.02, "predictor-corrector")
+    assert ours.completed
+    theirs = simulate(system, 2.0, 0.02, "predictor-corrector", fmu_dir=fmu_dir)
+    for name in theirs.signals:
+        np.testing.assert_array_equal(ours[name], theirs[name], err_msg=name)
+
+
 # ----------------------------------------------------------------------------- (b) other data
 
 

@@ -116,13 +116,15 @@ class SecondOrder(Algorithm):
 
     def requirements(self, c: Coupling) -> None:
         from towfmu.errors import SimulationError
+        from towfmu.fmu.catalog import build_command
 
         for node in c.dynamic:
             if node.missing_rates:
                 raise SimulationError(
                     f"the second-order coupling extrapolates {node.name}'s outputs "
                     f"{', '.join(node.missing_rates)} with their time derivatives, but its FMU declares none "
-                    "(no derivative attribute in its model description); use master 'predictor-corrector' "
+                    "(no derivative attribute in its model description; towfmu's own FMUs from an earlier build "
+                    f"declared none: rebuild them with {build_command()}); or use master 'predictor-corrector' "
                     "(the FMU must get/set its state) or 'gauss-seidel'"
                 )
 
