@@ -132,14 +132,14 @@ class Hull:
         # The derivatives feed through from the inputs: the extractor reads them.
         specs += [
             VariableSpec(
-                f"{s}_dot",
+                rate,
                 "output",
                 f"Time derivative of {s} at the current state and inputs",
                 RATE_UNITS[s],
                 depends_on=inputs,
                 derivative_of=s,
             )
-            for s in HULL_STATES
+            for s, rate in zip(HULL_STATES, _RATE_OUTPUTS, strict=True)
         ]
         return specs
 
