@@ -150,6 +150,96 @@ class Scale:
 NONDIMENSIONAL = Scale()
 
 
+@dataclass(frozen=True)
+class Kind:
+    """What a quantity is: its SI unit (a key of the scale table) and the label of its
+    nondimensional unit (in the thesis' form, lengths in L, times in L/U, ...)."""
+
+    name: str
+    si_unit: str
+    nondimensional_unit: str
+    description: str
+
+
+def _kinds(*rows: tuple) -> Dict[str, Kind]:
+    return {r[0]: Kind(*r) for r in rows}
+
+
+#: Every kind of quantity an analysis takes or returns: the one table the boundaries convert with
+#: (reading scenarios, specs and command-line values; writing text, JSON, CSV, plots and reports).
+#: Analyses work on nondimensional numbers only; a boundary asks :class:`Units` for the factor.
+KINDS: Dict[str, Kind] = _kinds(
+    ("dimensionless", "1", "-", "a pure number (a ratio, a prime coefficient, k_psi)"),
+    ("angle", "rad", "rad", "an angle (heading, rudder, towline angle)"),
+    ("length", "m", "L", "a length, offset or attachment point"),
+    ("time", "s", "L/U", "a time, period or time constant"),
+    ("speed", "m/s", "U", "a speed or sway velocity"),
+    ("yaw_rate", "rad/s", "U/L", "a yaw rate"),
+    ("rate", "1/s", "U/L", "an eigenvalue, degree of stability or angular frequency"),
+    ("acceleration", "m/s2", "U^2/L", "a sway acceleration"),
+    ("angular_acceleration", "rad/s2", "U^2/L^2", "a yaw acceleration"),
+    ("force", "N", "rho/2 U^2 L^2", "a force (the towline tension)"),
+    ("moment", "N.m", "rho/2 U^2 L^3", "a moment"),
+    ("mass", "kg", "rho/2 L^3", "a mass"),
+    ("inertia", "kg.m2", "rho/2 L^5", "a moment of inertia"),
+    ("gain_v", "rad.s/m", "1/U", "the autopilot's gain on sway velocity k_v"),
+    ("gain_r", "s", "L/U", "the autopilot's gain on yaw rate k_r"),
+    ("gain_y", "rad/m", "1/L", "the autopilot's gain on the offset k_y"),
+)
+
+#: Kind of each controller gain, each state (by its hull name) and each study parameter.
+GAIN_KINDS: Dict[str, str] = {"k_psi": "dimensionless", "k_v": "gain_v", "k_r": "gain_r", "k_y": "gain_y"}
+STATE_KINDS: Dict[str, str] = {"v": "speed", "r": "yaw_rate", "psi": "angle", "y": "length"}
+PARAMETER_KINDS: Dict[str, str] = {
+    "tension": "force",
+    "length": "length",
+    "tc": "time",
+    "xp1": "length",
+    "xp2": "length",
+    "speed": "speed",
+}
+for _k in KINDS.values():
+    assert _k.si_unit in _SCALE_EXPONENTS, _k
+
+
+@dataclass(frozen=True)
+class Units:
+    """A scenario's units at the boundary: the scale and whether the user speaks SI.
+
+    Analyses hand out nondimensional numbers; ``to_user`` turns one into the scenario's units
+    (SI through the scale, or unchanged for the thesis' nondimensional form), ``from_user`` the
+    other way, ``unit`` names the unit a value of that kind is shown in.
+    """
+
+    scale: Scale = NONDIMENSIONAL
+    si: bool = False
+
+    def kind(self, kind: str) -> Kind:
+        try:
+            return KINDS[kind]
+        except KeyError:
+            raise KeyError(f"unknown kind {kind!r}; known: {', '.join(KINDS)}") from None
+
+    def unit(self, kind: str) -> str:
+        """The unit label of a quantity of this kind in the scenario's units."""
+        k = self.kind(kind)
+        return k.si_unit if self.si else k.nondimensional_unit
+
+    def factor(self, kind: str) -> float:
+        """User value per nondimensional value (1.0 for a nondimensional scenario)."""
+        return self.scale.factor(self.kind(kind).si_unit) if self.si else 1.0
+
+    def to_user(self, value: float, kind: str) -> float:
+        return value * self.factor(kind)
+
+    def from_user(self, value: float, kind: str) -> float:
+        return value / self.factor(kind)
+
+
+#: The thesis' nondimensional units.
+NONDIMENSIONAL_UNITS = Units()
+
+
 def rescale_coefficients(coefficients: Mapping[str, float], from_length: float, to_length: float) -> Dict[str, float]:
     """Prime coefficients on ``from_length`` rewritten on ``to_length`` [m], exactly:
     c'(to) = c'(from) (from/to)^k, k from :data:`LENGTH_POWERS`. Unknown names raise KeyError."""

@@ -66,7 +66,7 @@ from towfmu.physics.ships import (
     SHIPS,
     ShipData,
 )
-from towfmu.physics.units import NONDIMENSIONAL, Scale
+from towfmu.physics.units import NONDIMENSIONAL, Scale, Units
 from towfmu.scenario.bundled import resolve_scenario_path
 from towfmu.scenario.validation import check_object as _check_object
 from towfmu.scenario.validation import join as _join
@@ -203,6 +203,12 @@ class Scenario:
     def is_si(self) -> bool:
         """True for a dimensional (SI) scenario."""
         return self.units == "SI"
+
+    @property
+    def user_units(self) -> Units:
+        """The scenario's own units at the boundary (SI through ``scale``, or nondimensional):
+        every reader and presenter converts with it (:class:`towfmu.physics.units.Units`)."""
+        return Units(self.scale, self.is_si)
 
     def with_changes(self, **changes: Any) -> Scenario:
         """A re-validated copy with some fields replaced (``source`` is rebuilt).
