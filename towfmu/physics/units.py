@@ -79,6 +79,8 @@ _SCALE_EXPONENTS: Dict[str, tuple] = {
     "1/s": (-1, 1, 0),
     "kg": (3, 0, 1),
     "kg.m2": (5, 0, 1),
+    "m2": (2, 0, 0),
+    "kg/m3": (0, 0, 1),
 }
 
 #: SI unit of each hull state and of its time derivative.
@@ -185,6 +187,8 @@ KINDS: Dict[str, Kind] = _kinds(
     ("gain_v", "rad.s/m", "1/U", "the autopilot's gain on sway velocity k_v"),
     ("gain_r", "s", "L/U", "the autopilot's gain on yaw rate k_r"),
     ("gain_y", "rad/m", "1/L", "the autopilot's gain on the offset k_y"),
+    ("area", "m2", "L^2", "an area (a rudder's area)"),
+    ("density", "kg/m3", "rho/2", "a density (the water's)"),
 )
 
 #: Kind of each controller gain, each state (by its hull name) and each study parameter.

@@ -46,8 +46,19 @@ from typing import TYPE_CHECKING, Any
 from towfmu.errors import ScenarioError
 from towfmu.physics.clarke import Particulars, clarke_coefficients, range_warnings
 from towfmu.physics.ships import HULL_COEFFICIENT_NAMES, RUDDER_COEFFICIENT_NAMES, ShipData
-from towfmu.physics.units import GAIN_UNITS, KNOT, SEA_WATER_DENSITY, STATE_UNITS, Scale, rescale_coefficients
-from towfmu.scenario.validation import check_object, join, number, type_name
+from towfmu.physics.units import (
+    GAIN_KINDS,
+    GAIN_UNITS,
+    KNOT,
+    SEA_WATER_DENSITY,
+    STATE_KINDS,
+    STATE_UNITS,
+    Scale,
+    rescale_coefficients,
+)
+from towfmu.scenario.quantities import quantity
+from towfmu.scenario.validation import PLAIN_TEXT, check_object, join, type_name
+from towfmu.scenario.validation import number as _plain_number
 
 if TYPE_CHECKING:  # pragma: no cover
     from towfmu.scenario.schema import Scenario
@@ -64,12 +75,21 @@ DEFAULT_STEP = 0.01
 DEFAULT_STOP = 200.0
 
 
-def _positive(obj: Mapping[str, Any], key: str, path: str, default: float | None = None) -> float:
+def _number(value: Any, path: str) -> float:
+    """A field of an SI scenario that takes a plain number (a prime coefficient, a ratio, degrees)."""
+    return _plain_number(value, path, PLAIN_TEXT)
+
+
+def _positive(
+    obj: Mapping[str, Any], key: str, path: str, default: float | None = None, kind: str | None = None
+) -> float:
+    """obj[key] > 0 (or ``default``): a value of ``kind`` (a number in its SI unit or a string with a
+    unit, :func:`towfmu.scenario.quantities.quantity`), or a plain number when ``kind`` is None."""
     if key not in obj:
         if default is None:
             raise ScenarioError(join(path, key), "missing")
         return default
-    x = number(obj[key], join(path, key))
+    x = _number(obj[key], join(path, key)) if kind is None else quantity(obj[key], kind, join(path, key))
     if not x > 0.0:
         raise ScenarioError(join(path, key), f"must be > 0, got {x:g}")
     return x
@@ -86,10 +106,10 @@ def _scale(obj: Mapping[str, Any], length: float) -> Scale:
     which = _one_of(obj, "", ("speed", "speed_knots"))
     if which is None:
         raise ScenarioError("speed", "missing (the towing speed in m/s, or speed_knots)")
-    speed = _positive(obj, which, "")
+    speed = _positive(obj, which, "", kind="speed" if which == "speed" else None)
     if which == "speed_knots":
         speed *= KNOT
-    rho = _positive(obj, "water_density", "", SEA_WATER_DENSITY)
+    rho = _positive(obj, "water_density", "", SEA_WATER_DENSITY, kind="density")
     return Scale(length, speed, rho)
 
 
@@ -110,8 +130,12 @@ def _ship(value: Any, path: str, role: str, notes: list[str]) -> tuple[ShipData,
                 raise ScenarioError(join(path, key), "not with particulars (the length is particulars.length)")
         ppath = join(path, "particulars")
         pobj = check_object(obj["particulars"], ppath, _PARTICULARS)
-        vals = {k: _positive(pobj, k, ppath) for k in _PARTICULARS if k != "gyration_radius"}
-        vals["gyration_radius"] = _positive(pobj, "gyration_radius", ppath, 0.25 * vals["length"])
+        vals = {
+            k: _positive(pobj, k, ppath, kind=None if k == "block_coefficient" else "length")
+            for k in _PARTICULARS
+            if k != "gyration_radius"
+        }
+        vals["gyration_radius"] = _positive(pobj, "gyration_radius", ppath, 0.25 * vals["length"], "length")
         part = Particulars(**vals)
         if part.block_coefficient > 1.0:
             raise ScenarioError(join(ppath, "block_coefficient"), f"must be <= 1, got {part.block_coefficient:g}")
@@ -120,13 +144,16 @@ def _ship(value: Any, path: str, role: str, notes: list[str]) -> tuple[ShipData,
         length = coefficient_length = part.length
         entry: dict[str, Any] = {"name": name, "particulars": dataclasses.asdict(part)}
     else:
-        length = _positive(obj, "length", path)
-        coefficient_length = _positive(obj, "coefficient_length", path, length)
+        length = _positive(obj, "length", path, kind="length")
+        coefficient_length = _positive(obj, "coefficient_length", path, length, "length")
         from towfmu.scenario.schema import _parse_ship  # the nondimensional reader of coefficients
 
         cpath = join(path, "coefficients")
         raw = obj["coefficients"]
         if isinstance(raw, Mapping):
+            for key, v in raw.items():
+                if isinstance(v, str) and key not in ("name", "base"):
+                    _number(v, join(cpath, key))  # prime: plain numbers
             for key in RUDDER_COEFFICIENT_NAMES:
                 if key in raw:
                     raise ScenarioError(join(cpath, key), f"give the rudder in {join(path, 'rudder')}")
@@ -150,19 +177,19 @@ def _rudder(value: Any, path: str, coeffs: Mapping[str, float], coefficient_leng
         for key in ("turning_radius", "rudder_angle", "rudder_angle_deg", "ndelta_over_ydelta"):
             if key in obj:
                 raise ScenarioError(join(path, key), "give Ydelta and Ndelta, or a turning test, not both")
-        out = {k: number(obj[k], join(path, k)) if k in obj else None for k in RUDDER_COEFFICIENT_NAMES}
+        out = {k: _number(obj[k], join(path, k)) if k in obj else None for k in RUDDER_COEFFICIENT_NAMES}
         for k, v in out.items():
             if v is None:
                 raise ScenarioError(join(path, k), "missing (Ydelta and Ndelta go together)")
         return dict(out), dict(out)
-    radius = _positive(obj, "turning_radius", path)
+    radius = _positive(obj, "turning_radius", path, kind="length")
     which = _one_of(obj, path, ("rudder_angle", "rudder_angle_deg"))
     if which is None:
         raise ScenarioError(join(path, "rudder_angle_deg"), "missing (the rudder angle of the turning test)")
-    angle = _positive(obj, which, path)
+    angle = _positive(obj, which, path, kind="angle" if which == "rudder_angle" else None)
     if which == "rudder_angle_deg":
         angle = math.radians(angle)
-    ratio = number(obj.get("ndelta_over_ydelta", -0.5), join(path, "ndelta_over_ydelta"))
+    ratio = _number(obj.get("ndelta_over_ydelta", -0.5), join(path, "ndelta_over_ydelta"))
     from towfmu.control.rudder import rudder_coefficients_from_turning  # Appendix F, one place
 
     try:
@@ -174,11 +201,11 @@ def _rudder(value: Any, path: str, coeffs: Mapping[str, float], coefficient_leng
     return {"Ydelta": yd, "Ndelta": nd}, entry
 
 
-def _angle_or_deg(obj: Mapping[str, Any], key: str, path: str, deg_key: str) -> float:
+def _angle_or_deg(obj: Mapping[str, Any], key: str, path: str, deg_key: str, kind: str) -> float:
     which = _one_of(obj, path, (key, deg_key))
     if which is None:
         return 0.0
-    x = number(obj[which], join(path, which))
+    x = _number(obj[which], join(path, which)) if which == deg_key else quantity(obj[which], kind, join(path, which))
     return math.radians(x) if which == deg_key else x
 
 
@@ -211,11 +238,11 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
 
     tpath = "towline"
     tobj = check_object(obj["towline"], tpath, ("tension", "length", "attachment_leading", "attachment_trailing"))
-    tension = _positive(tobj, "tension", tpath)
-    length = _positive(tobj, "length", tpath)
+    tension = _positive(tobj, "tension", tpath, kind="force")
+    length = _positive(tobj, "length", tpath, kind="length")
     attach = {}
     for key, own in (("attachment_leading", L1), ("attachment_trailing", L2)):
-        x = number(tobj[key], join(tpath, key)) if key in tobj else 0.5 * own
+        x = quantity(tobj[key], "length", join(tpath, key)) if key in tobj else 0.5 * own
         if not 0.0 <= x <= own:
             raise ScenarioError(
                 join(tpath, key), f"must be in [0, {own:g}] m from amidships (the ship's length), got {x:g}"
@@ -233,12 +260,12 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
     if ("time_constant" in cobj) == ("gains" in cobj):
         raise ScenarioError(cpath, "give exactly one of time_constant and gains")
     which = _one_of(cobj, cpath, ("rudder_limit", "rudder_limit_deg"))
-    limit = 0.4 if which is None else _positive(cobj, which, cpath)
+    limit = 0.4 if which is None else _positive(cobj, which, cpath, kind="angle" if which == "rudder_limit" else None)
     if which == "rudder_limit_deg":
         limit = math.radians(limit)
     ctl_entry: dict[str, Any] = {"rudder_limit": limit}
     if "time_constant" in cobj:
-        tc = _positive(cobj, "time_constant", cpath)
+        tc = _positive(cobj, "time_constant", cpath, kind="time")
         controller = schema.Controller(scale.from_si(tc, "s"), None, limit)
         ctl_entry["time_constant"] = tc
     else:
@@ -248,7 +275,7 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
         for k in schema.GAIN_NAMES:
             if k not in gobj:
                 raise ScenarioError(join(gpath, k), "missing")
-            si[k] = number(gobj[k], join(gpath, k))
+            si[k] = quantity(gobj[k], GAIN_KINDS[k], join(gpath, k))
         k_nd = tuple(scale.from_si(si[k], GAIN_UNITS[k]) for k in schema.GAIN_NAMES)
         controller = schema.Controller(None, k_nd, limit)  # type: ignore[arg-type]
         ctl_entry["gains"] = si
@@ -259,12 +286,12 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
     initial_si: dict[str, float] = {}
     for s in schema.STATE_NAMES:
         if s.startswith("psi"):
-            initial_si[s] = _angle_or_deg(iobj, s, ipath, f"{s}_deg")
+            initial_si[s] = _angle_or_deg(iobj, s, ipath, f"{s}_deg", "angle")
         elif s.startswith("r"):
-            x = _angle_or_deg(iobj, s, ipath, f"{s}_deg_s")
-            initial_si[s] = x
+            initial_si[s] = _angle_or_deg(iobj, s, ipath, f"{s}_deg_s", "yaw_rate")
         else:
-            initial_si[s] = number(iobj[s], join(ipath, s)) if s in iobj else 0.0
+            kind = STATE_KINDS[s[:-1]]
+            initial_si[s] = quantity(iobj[s], kind, join(ipath, s)) if s in iobj else 0.0
     initial = {s: scale.from_si(v, STATE_UNITS[s[:-1]]) for s, v in initial_si.items()}
 
     simulation = _simulation(obj.get("simulation", {}), scale)
@@ -292,6 +319,10 @@ def _simulation(value: Any, scale: Scale):
     """The simulation block [s] with the defaults of :data:`DEFAULT_STEP` and :data:`DEFAULT_STOP` (in L/U)."""
     from towfmu.scenario import schema
 
+    times = ("stop_time", "step_size", "output_interval")
+    if isinstance(value, Mapping) and any(isinstance(value.get(k), str) for k in times):
+        check_object(value, "simulation", (*times, "master"))  # unknown and repeated keys first
+        value = {k: quantity(v, "time", join("simulation", k)) if k in times else v for k, v in value.items()}
     return schema.parse_simulation(value, default_step=scale.to_si(DEFAULT_STEP, "s"),
                                    default_stop=scale.to_si(DEFAULT_STOP, "s"))  # fmt: skip
 

@@ -86,10 +86,19 @@ def check_object(value: Any, path: str, allowed: Sequence[str], root: str = "sce
     return value
 
 
-def number(value: Any, path: str) -> float:
-    """A finite JSON number (not a boolean) as a float."""
+#: Why a string with a unit is refused where a plain number is expected (a nondimensional scenario's field).
+NONDIMENSIONAL_TEXT = 'a nondimensional scenario takes plain numbers (units need "units": "SI")'
+#: The same for a field of an SI scenario that is a pure number (a prime coefficient, a ratio, degrees).
+PLAIN_TEXT = "this field takes a plain number"
+
+
+def number(value: Any, path: str, text: str = NONDIMENSIONAL_TEXT) -> float:
+    """A finite JSON number (not a boolean) as a float. A string that looks like a quantity
+    (``"6 kn"``) is refused with ``text`` as the reason."""
     if isinstance(value, HugeInteger):
         raise ScenarioError(path, f"must be finite, got {type_name(value)}")
+    if isinstance(value, str) and any(c.isdigit() for c in value) and any(c.isalpha() for c in value):
+        raise ScenarioError(path, f'"{value}": {text}')
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(path, f"expected a number, got {type_name(value)}")
     try:

@@ -1,0 +1,185 @@
+"""Quantities with units in SI scenarios ("6 kn", "120 kN", "35 deg"): parsing, refusals, equivalence."""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from towfmu.errors import ScenarioError
+from towfmu.physics.units import KINDS, KNOT
+from towfmu.scenario import parse_scenario
+from towfmu.scenario.quantities import PINT_UNITS, quantity
+
+ROOT = Path(__file__).resolve().parents[1]
+
+#: The tug and barge of the real-units guide, every dimensional value a plain SI number.
+TUG_BARGE = {
+    "name": "tug_barge", "units": "SI", "speed_knots": 6,
+    "ships": {"leading": {"name": "tug", "particulars": {"length": 32, "beam": 10, "draught": 4.5,
+                                                         "block_coefficient": 0.55, "gyration_radius": 8},
+                          "rudder": {"Ydelta": 0.02, "Ndelta": -0.01}},
+              "trailing": {"name": "barge", "particulars": {"length": 90, "beam": 24, "draught": 4,
+                                                            "block_coefficient": 0.85, "gyration_radius": 22}}},
+    "towline": {"tension": 120000, "length": 150, "attachment_leading": 4, "attachment_trailing": 45},
+    "controller": {"time_constant": 10, "rudder_limit_deg": 35},
+    "initial": {"y1": 1.0, "psi1_deg": 2, "r2_deg_s": 0.1},
+    "simulation": {"stop_time": 20, "step_size": 0.1},
+}  # fmt: skip
+
+
+def tug_barge(**sections) -> dict:
+    d = copy.deepcopy(TUG_BARGE)
+    for key, value in sections.items():
+        if isinstance(value, dict) and isinstance(d.get(key), dict):
+            d[key].update(value)
+        else:
+            d[key] = value
+    return d
+
+
+def test_every_kind_has_a_pint_unit_of_the_same_scale() -> None:
+    from towfmu.scenario.quantities import registry
+
+    ureg = registry()
+    for kind in KINDS.values():
+        assert kind.si_unit in PINT_UNITS, kind
+        ureg.parse_units(PINT_UNITS[kind.si_unit])  # pint reads it
+    # pint's factors of the units a user writes, against the definitions
+    assert quantity("1 kn", "speed", "x") == KNOT
+    assert quantity("1 nmi", "length", "x") == 1852.0
+    assert quantity("1 deg", "angle", "x") == math.pi / 180
+    assert quantity("2 kN", "force", "x") == 2000.0
+    assert quantity("1 t/m^3", "density", "x") == 1000.0
+
+
+@pytest.mark.parametrize(
+    ("text", "kind", "si"),
+    [
+        ("6 kn", "speed", 6 * KNOT),
+        ("3.1 m/s", "speed", 3.1),
+        ("120 kN", "force", 120000.0),
+        ("150 m", "length", 150.0),
+        ("14 s", "time", 14.0),
+        ("2 min", "time", 120.0),
+        ("35 deg", "angle", math.radians(35)),
+        ("0.1 deg/s", "yaw_rate", math.radians(0.1)),
+        ("1025 kg/m^3", "density", 1025.0),
+        ("4.2 m^2", "area", 4.2),
+        ("0.5 deg/m", "gain_y", math.radians(0.5)),
+        ("3 s", "gain_r", 3.0),
+    ],
+)
+def test_parsing(text: str, kind: str, si: float) -> None:
+    assert quantity(text, kind, "f") == si
+
+
+@pytest.mark.parametrize(
+    ("text", "kind", "reason"),
+    [
+        ("95 m", "force", '"95 m" is a length, expected a force [N]'),
+        ("6 kn", "length", '"6 kn" is a speed, expected a length [m]'),
+        ("35 deg", "time", '"35 deg" is an angle or a pure number, expected a time [s]'),
+        ("120 kN", "speed", '"120 kN" is a force, expected a speed [m/s]'),
+        ("150", "length", '"150" has no unit'),
+        ("3 furlongz", "length", "cannot read"),
+        ("1e400 m", "length", "must be finite"),
+        ("inf m", "length", "has no number"),
+    ],
+)
+def test_refusals_name_the_field_and_both_dimensions(text: str, kind: str, reason: str) -> None:
+    with pytest.raises(ScenarioError) as exc:
+        quantity(text, kind, "towline.tension")
+    assert exc.value.field == "towline.tension"
+    assert reason in exc.value.reason
+
+
+def test_strings_with_units_give_the_same_scenario_as_plain_si_numbers() -> None:
+    plain = parse_scenario(TUG_BARGE)
+    written = tug_barge(
+        speed="6 kn",
+        ships={
+            "leading": {**TUG_BARGE["ships"]["leading"],
+                        "particulars": {"length": "32 m", "beam": "10 m", "draught": "450 cm",
+                                        "block_coefficient": 0.55, "gyration_radius": "8 m"}},
+            "trailing": {**TUG_BARGE["ships"]["trailing"],
+                         "particulars": {"length": "90 m", "beam": "24 m", "draught": "4 m",
+                                         "block_coefficient": 0.85, "gyration_radius": "22 m"}},
+        },
+        towline={"tension": "120 kN", "length": "150 m", "attachment_leading": "4 m", "attachment_trailing": "45 m"},
+        controller={"time_constant": "10 s", "rudder_limit": "35 deg"},
+        initial={"y1": "1 m", "psi1": "2 deg", "r2": "0.1 deg/s"},
+        simulation={"stop_time": "20 s", "step_size": "0.1 s"},
+    )  # fmt: skip
+    del written["speed_knots"]
+    for key in ("rudder_limit_deg",):
+        del written["controller"][key]
+    for key in ("psi1_deg", "r2_deg_s"):
+        del written["initial"][key]
+    scenario = parse_scenario(written)
+    assert scenario.scale.speed == 6 * KNOT  # exactly the knots path (1852/3600 m/s per knot)
+    assert scenario == plain  # every field, the source (in SI floats) included
+    assert json.dumps(scenario.source) == json.dumps(plain.source)
+
+
+def test_the_speed_in_metres_per_second_and_a_plain_number_agree() -> None:
+    a = parse_scenario(_without(tug_barge(speed="3.1 m/s")))
+    b = parse_scenario(_without(tug_barge(speed=3.1)))
+    assert a == b and a.scale.speed == 3.1
+
+
+def _without(d: dict) -> dict:
+    d.pop("speed_knots", None)
+    return d
+
+
+@pytest.mark.parametrize(
+    ("change", "field", "reason"),
+    [
+        ({"towline": {"tension": "95 m"}}, "towline.tension", "is a length, expected a force [N]"),
+        ({"controller": {"time_constant": "10 m"}}, "controller.time_constant", "is a length, expected a time [s]"),
+        ({"initial": {"v1": "1 deg"}}, "initial.v1", "expected a speed [m/s]"),
+        ({"water_density": "1025 kg"}, "water_density", "is a mass, expected a density [kg/m3]"),
+        ({"speed_knots": "6 kn"}, "speed_knots", "this field takes a plain number"),
+        ({"controller": {"rudder_limit_deg": "35 deg"}}, "controller.rudder_limit_deg", "takes a plain number"),
+    ],
+)
+def test_wrong_dimension_in_a_scenario(change: dict, field: str, reason: str) -> None:
+    with pytest.raises(ScenarioError) as exc:
+        parse_scenario(tug_barge(**change))
+    assert exc.value.field == field
+    assert reason in exc.value.reason
+
+
+def test_prime_coefficients_take_plain_numbers() -> None:
+    d = tug_barge()
+    d["ships"]["trailing"] = {"length": 90, "coefficients": {"base": "Kaimalino", "Yv": "0.1 m"}}
+    with pytest.raises(ScenarioError) as exc:
+        parse_scenario(d)
+    assert exc.value.field == "ships.trailing.coefficients.Yv"
+    assert "plain number" in exc.value.reason
+
+
+def test_a_nondimensional_scenario_refuses_units() -> None:
+    d = json.loads((ROOT / "scenarios" / "stable.json").read_text())
+    d["towline"]["length"] = "1.2 m"
+    with pytest.raises(ScenarioError) as exc:
+        parse_scenario(d)
+    assert exc.value.field == "towline.length"
+    assert "a nondimensional scenario takes plain numbers" in exc.value.reason
+
+
+def test_wrong_dimension_through_the_command_line(tmp_path: Path) -> None:
+    path = tmp_path / "bad.json"
+    path.write_text(json.dumps(tug_barge(towline={"tension": "95 m"})))
+    p = subprocess.run(
+        [sys.executable, "-m", "towfmu", "run", str(path), "--out", str(tmp_path / "out")],
+        capture_output=True, text=True, cwd=ROOT, timeout=120,
+    )  # fmt: skip
+    assert p.returncode == 2
+    assert p.stderr.strip().splitlines() == ['error: towline.tension: "95 m" is a length, expected a force [N]']

@@ -1,0 +1,140 @@
+"""Quantities with units at the reading boundary: ``"6 kn"``, ``"120 kN"``, ``"150 m"``, ``"35 deg"``.
+
+A dimensional value of an SI scenario (or of a study, design or uncertainty spec whose base is SI)
+may be a plain number, in the SI unit of its kind (:data:`towfmu.physics.units.KINDS`), or a string
+with a unit, read with pint and converted to that SI unit once, here: nothing downstream sees pint.
+A string of the wrong dimension is refused naming the field and both dimensions::
+
+    towline.tension: "95 m" is a length, expected a force [N]
+
+A nondimensional scenario takes plain numbers (its values are in ship lengths, L/U, ...: a unit
+would have no meaning there).
+
+One :class:`pint.UnitRegistry` serves the whole package, created at the first string read
+(:func:`registry`); the conversion is ``magnitude x factor(unit)``, so ``"6 kn"`` gives exactly
+``6 * KNOT`` (the value of ``"speed_knots": 6``) and ``"35 deg"`` exactly ``math.radians(35)``.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from typing import Any
+
+from towfmu.errors import ScenarioError
+from towfmu.physics.units import KINDS
+from towfmu.scenario.validation import number
+
+__all__ = ["PINT_UNITS", "dimension_name", "is_quantity_text", "quantity", "registry"]
+
+#: The SI unit strings of :data:`towfmu.physics.units.KINDS` in pint's syntax.
+PINT_UNITS: dict[str, str] = {
+    "1": "dimensionless",
+    "rad": "radian",
+    "1/rad": "1/radian",
+    "m": "meter",
+    "m2": "meter**2",
+    "s": "second",
+    "m/s": "meter/second",
+    "rad/s": "radian/second",
+    "1/s": "1/second",
+    "m/s2": "meter/second**2",
+    "rad/s2": "radian/second**2",
+    "N": "newton",
+    "N.m": "newton*meter",
+    "kg": "kilogram",
+    "kg.m2": "kilogram*meter**2",
+    "kg/m3": "kilogram/meter**3",
+    "rad.s/m": "radian*second/meter",
+    "rad/m": "radian/meter",
+}
+
+#: How a kind reads in an error ("a force", "an angle"); default: "a <kind name>".
+_KIND_WORDS = {
+    "dimensionless": "a pure number",
+    "gain_v": "a gain on sway velocity",
+    "gain_r": "a gain on yaw rate",
+    "gain_y": "a gain on the offset",
+    "rate": "a rate",
+}
+#: Kinds that name a dimensionality, in order of preference when several share one.
+_NAMING_ORDER = (
+    "length", "time", "speed", "rate", "force", "moment", "mass", "inertia", "area", "density",
+    "acceleration", "angular_acceleration", "gain_v", "gain_y", "dimensionless",
+)  # fmt: skip
+
+
+@functools.lru_cache(maxsize=1)
+def registry() -> Any:
+    """The package's one pint UnitRegistry (created at the first call; pint is imported then)."""
+    import pint
+
+    return pint.UnitRegistry()
+
+
+def _words(kind: str) -> str:
+    if kind in _KIND_WORDS:
+        return _KIND_WORDS[kind]
+    text = kind.replace("_", " ")
+    return ("an " if text[0] in "aeiou" else "a ") + text
+
+
+def dimension_name(dimensionality: Any) -> str:
+    """A pint dimensionality in words ("a length", "a speed"; pint's own form when no kind has it)."""
+    ureg = registry()
+    if dimensionality == ureg.parse_units("radian").dimensionality:
+        return "an angle or a pure number"
+    for kind in _NAMING_ORDER:
+        if kind in KINDS and ureg.parse_units(PINT_UNITS[KINDS[kind].si_unit]).dimensionality == dimensionality:
+            return _words(kind)
+    return f"of dimension {dimensionality}"
+
+
+def is_quantity_text(value: Any) -> bool:
+    """True for a string that looks like a number with a unit (a digit and a letter)."""
+    return isinstance(value, str) and any(c.isdigit() for c in value) and any(c.isalpha() for c in value)
+
+
+def quantity(value: Any, kind: str, path: str, *, si: bool = True) -> float:
+    """A value of ``kind`` (a key of KINDS) as a plain float in the kind's SI unit.
+
+    value: a JSON number (already in that SI unit) or, when ``si``, a string such as ``"120 kN"``;
+    path: the field's dotted path, for the error. Raises ScenarioError (wrong dimension, unknown unit,
+    a string without a unit, a string in a nondimensional scenario, a non-finite value).
+    """
+    if not isinstance(value, str):
+        return number(value, path)
+    if not si:
+        raise ScenarioError(
+            path, f'"{value}": a nondimensional scenario takes plain numbers (units need "units": "SI")'
+        )
+    si_unit = KINDS[kind].si_unit
+    expected = f"{_words(kind)} [{si_unit}]"
+    if not any(c.isdigit() for c in value):
+        raise ScenarioError(path, f'"{value}" has no number; expected {expected}, e.g. a plain number')
+    ureg = registry()
+    try:
+        q = ureg.Quantity(value.strip())
+    except Exception as exc:  # noqa: BLE001 - pint raises several kinds of parse errors
+        raise ScenarioError(path, f'cannot read "{value}" as a quantity ({_short(exc)}); expected {expected}') from None
+    magnitude = getattr(q, "magnitude", q)
+    if isinstance(magnitude, bool) or not isinstance(magnitude, (int, float)):
+        raise ScenarioError(path, f'cannot read "{value}" as a number with a unit; expected {expected}')
+    if not hasattr(q, "units") or q.unitless:
+        raise ScenarioError(path, f'"{value}" has no unit: write a plain number (in {si_unit}) or a unit')
+    target = ureg.parse_units(PINT_UNITS[si_unit])
+    if q.dimensionality != target.dimensionality:
+        raise ScenarioError(path, f'"{value}" is {dimension_name(q.dimensionality)}, expected {expected}')
+    try:
+        factor = float(ureg.Quantity(1.0, q.units).to(target).magnitude)
+        x = float(magnitude) * factor
+    except Exception as exc:  # noqa: BLE001 - offset units (degC) and overflow
+        raise ScenarioError(path, f'cannot convert "{value}" to {si_unit} ({_short(exc)})') from None
+    if not math.isfinite(x):
+        raise ScenarioError(path, f'must be finite, got "{value}"')
+    return x
+
+
+def _short(exc: Exception) -> str:
+    text = str(exc).strip().splitlines()
+    return text[0] if text else type(exc).__name__
