@@ -38,6 +38,7 @@ class StabilityReport:
     margins: Optional[object] = None  # towfmu.nonlinear.margins.Margins, attached by the caller
     sensitivities: Optional[object] = None  # towfmu.studies.sensitivity.Sensitivities, attached by the caller
     scale: Optional[Scale] = None  # an SI scenario's (L, U, rho); None for a nondimensional one
+    warnings: tuple = ()  # the scenario's sanity warnings (towfmu.scenario.sanity.ScenarioWarning)
 
     def to_json_dict(self) -> dict:
         a = self.analysis
@@ -84,6 +85,7 @@ class StabilityReport:
                 "warnings": list(x.warnings),
                 "wall_time_s": x.wall_time,
             }
+        out["warnings"] = [w.to_json_dict() for w in self.warnings]
         if self.margins is not None:
             out["margins"] = self.margins.to_json_dict()
         if self.sensitivities is not None:
@@ -182,6 +184,7 @@ def stability_report(
         classical,
         extraction,
         scale=scenario.scale if scenario.is_si else None,
+        warnings=tuple(scenario.warnings),
     )
 
 

@@ -81,17 +81,23 @@ def check_particulars(p: Particulars) -> None:
         raise ValueError(f"block_coefficient: must be <= 1, got {p.block_coefficient!r}")
 
 
-def range_warnings(p: Particulars) -> List[str]:
-    """One sentence per hull-form ratio outside :data:`VALID_RANGES` (empty inside)."""
+def range_violations(p: Particulars) -> List[Tuple[str, float, float, float]]:
+    """(ratio name, value, low, high) for each hull-form ratio outside :data:`VALID_RANGES`."""
     out = []
     for name, value in p.ratios().items():
         lo, hi = VALID_RANGES[name]
         if not lo <= value <= hi:
-            out.append(
-                f"{name} = {value:.3g} is outside [{lo:g}, {hi:g}], the range of hull forms Clarke's "
-                "regressions were fitted to: the estimates may be far off"
-            )
+            out.append((name, value, lo, hi))
     return out
+
+
+def range_warnings(p: Particulars) -> List[str]:
+    """One sentence per hull-form ratio outside :data:`VALID_RANGES` (empty inside)."""
+    return [
+        f"{name} = {value:.3g} is outside [{lo:g}, {hi:g}], the range of hull forms Clarke's "
+        "regressions were fitted to: the estimates may be far off"
+        for name, value, lo, hi in range_violations(p)
+    ]
 
 
 def clarke_coefficients(p: Particulars) -> Dict[str, float]:

@@ -153,6 +153,7 @@ def render_report(
         "mode": margins.mode.describe(),
         "hopf": margins.hopf.describe() if margins.hopf is not None else "",
         "margin_notes": margins.notes,
+        "warnings": [str(w) for w in scenario.warnings],
         "classical": stability.classical.describe() if stability is not None else "",
         "method": stability.method if stability is not None else "closed form",
         "eigenvalues": _eigen_rows(analysis),

@@ -44,7 +44,8 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from towfmu.errors import ScenarioError
-from towfmu.physics.clarke import Particulars, clarke_coefficients, range_warnings
+from towfmu.physics.clarke import Particulars, clarke_coefficients
+from towfmu.physics.resistance import resistance_from_particulars, resistance_from_prime_mass
 from towfmu.physics.ships import HULL_COEFFICIENT_NAMES, RUDDER_COEFFICIENT_NAMES, ShipData
 from towfmu.physics.units import (
     GAIN_KINDS,
@@ -57,6 +58,7 @@ from towfmu.physics.units import (
     rescale_coefficients,
 )
 from towfmu.scenario.quantities import quantity
+from towfmu.scenario.sanity import ScenarioWarning, clarke_warnings, froude_warnings, tension_warning
 from towfmu.scenario.validation import PLAIN_TEXT, check_object, join, type_name
 from towfmu.scenario.validation import number as _plain_number
 
@@ -113,7 +115,7 @@ def _scale(obj: Mapping[str, Any], length: float) -> Scale:
     return Scale(length, speed, rho)
 
 
-def _ship(value: Any, path: str, role: str, notes: list[str]) -> tuple[ShipData, float, float, dict]:
+def _ship(value: Any, path: str, role: str, notes: list[ScenarioWarning]) -> tuple[ShipData, float, float, dict]:
     """(ship on its coefficient length, its length [m], that coefficient length [m], normalised source entry)."""
     obj = check_object(value, path, _SHIP_KEYS)
     name = obj.get("name", role)
@@ -139,7 +141,7 @@ def _ship(value: Any, path: str, role: str, notes: list[str]) -> tuple[ShipData,
         part = Particulars(**vals)
         if part.block_coefficient > 1.0:
             raise ScenarioError(join(ppath, "block_coefficient"), f"must be <= 1, got {part.block_coefficient:g}")
-        notes.extend(f"{path}: {w}" for w in range_warnings(part))
+        notes.extend(clarke_warnings(path, part))
         coeffs: dict[str, float] = dict(clarke_coefficients(part))
         length = coefficient_length = part.length
         entry: dict[str, Any] = {"name": name, "particulars": dataclasses.asdict(part)}
@@ -223,7 +225,7 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
     for key in ("leading", "trailing"):
         if key not in ships:
             raise ScenarioError(f"ships.{key}", "missing")
-    notes: list[str] = []
+    notes: list[ScenarioWarning] = []
     lead, L1, c1, lead_entry = _ship(ships["leading"], "ships.leading", "leading", notes)
     trail, L2, c2, trail_entry = _ship(ships["trailing"], "ships.trailing", "trailing", notes)
     scale = _scale(obj, L1)
@@ -311,8 +313,27 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
     return schema.Scenario(
         name=name, description=description, leading=lead_nd, trailing=trail_nd, towline=towline,
         controller=controller, initial=initial, simulation=simulation, source=source,
-        scale=scale, units="SI", ship_lengths=(L1, L2), notes=tuple(notes),
+        scale=scale, units="SI", ship_lengths=(L1, L2),
+        warnings=tuple(notes + _sanity(obj, scale, tension, (lead_entry, L1), (trail_entry, L2, trail, c2))),
     )  # fmt: skip
+
+
+def _sanity(obj: Mapping[str, Any], scale: Scale, tension: float, lead: tuple, trail: tuple) -> list[ScenarioWarning]:
+    """The Froude numbers of both ships and the tension against the towed ship's resistance
+    (:mod:`towfmu.scenario.sanity`); lead: (entry, L1), trail: (entry, L2, ship, coefficient length)."""
+    lead_entry, L1 = lead
+    trail_entry, L2, trail_ship, c2 = trail
+    speed_field = "speed_knots" if "speed_knots" in obj else "speed"
+    ships = {"leading": (lead_entry["name"], L1), "trailing": (trail_entry["name"], L2)}
+    out = froude_warnings(speed_field, scale.speed, ships)
+    U, rho = scale.speed, scale.density
+    p = trail_entry.get("particulars")
+    if p is not None:
+        est = resistance_from_particulars(U, rho, p["length"], p["beam"], p["draught"], p["block_coefficient"])
+    else:
+        m_own = rescale_coefficients({"m": trail_ship.m}, c2, L2)["m"]
+        est = resistance_from_prime_mass(U, rho, L2, m_own)
+    return out + tension_warning(tension, U, trail_entry["name"], est)
 
 
 def _simulation(value: Any, scale: Scale):

@@ -68,6 +68,7 @@ from towfmu.physics.ships import (
 )
 from towfmu.physics.units import NONDIMENSIONAL, Scale, Units
 from towfmu.scenario.bundled import resolve_scenario_path
+from towfmu.scenario.sanity import ScenarioWarning
 from towfmu.scenario.validation import check_object as _check_object
 from towfmu.scenario.validation import join as _join
 from towfmu.scenario.validation import number as _number
@@ -180,8 +181,9 @@ class Scenario:
     ship's); ``simulation`` is in seconds; ``scale`` (L, U, rho) converts
     (:mod:`towfmu.physics.units`): the thesis' scenarios have the unit scale.
     ``units``: None (the nondimensional form) or "SI" (a dimensional scenario);
-    ``ship_lengths``: (L1, L2) [m]; ``notes``: warnings of the reading (e.g. a hull
-    outside Clarke's range). ``source`` is the normalised scenario (defaults filled
+    ``ship_lengths``: (L1, L2) [m]; ``warnings``: sanity warnings of the reading
+    (:class:`towfmu.scenario.sanity.ScenarioWarning`: a hull outside Clarke's range, a Froude number
+    or a tension out of the ordinary; ``notes``: the same as sentences). ``source`` is the normalised scenario (defaults filled
     in, in the units it was given) as a JSON-able dict, which :func:`parse_scenario`
     accepts back."""
 
@@ -197,7 +199,12 @@ class Scenario:
     scale: Scale = NONDIMENSIONAL
     units: str | None = None
     ship_lengths: tuple[float, float] = (1.0, 1.0)
-    notes: tuple[str, ...] = ()
+    warnings: tuple[ScenarioWarning, ...] = field(default=(), hash=False)
+
+    @property
+    def notes(self) -> tuple[str, ...]:
+        """The warnings as sentences ``"<field>: <message>"`` (:attr:`warnings` holds them structured)."""
+        return tuple(str(w) for w in self.warnings)
 
     @property
     def is_si(self) -> bool:
