@@ -154,7 +154,9 @@ def test_issue_example_parses_into_the_nondimensional_model() -> None:
 def test_speed_knots_degrees_defaults_and_turning_test() -> None:
     d = si(speed_knots=6.0)
     del d["speed"], d["water_density"], d["simulation"]
-    d["ships"]["leading"]["rudder"] = {"turning_radius": 180.0, "rudder_angle_deg": 15}
+    # a directionally stable hull (the Clarke estimate of the 60 m ship is unstable: refused, tests/test_rudder.py)
+    d["ships"]["leading"] = {"length": 60, "coefficients": {"base": "SLICE"},
+                             "rudder": {"turning_radius": 180.0, "rudder_angle_deg": 15}}  # fmt: skip
     d["initial"] = {"psi1_deg": 2.0, "r2_deg_s": 0.1}
     d["towline"] = {"tension": 20000, "length": 80}
     sc = parse_scenario(d)

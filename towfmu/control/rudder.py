@@ -96,7 +96,10 @@ def rudder_coefficients_from_turning(
     ship: the hull (ShipData or a mapping with m, Yv, Yr, Nv, Nr and optionally u);
     turning_radius: R > 0 [ship lengths]; rudder_angle: > 0 [rad], applied as delta =
     -rudder_angle (Appendix F's convention); ndelta_over_ydelta: Ndelta/Ydelta (Appendix F: -0.5).
-    Raises :class:`ParameterError` (a ValueError) naming the offending input.
+    Raises :class:`ParameterError` (a ValueError) naming the offending input, and (field
+    ``turning_radius``) for a directionally unstable hull (Yv Nr - Nv (Yr - m u) < 0), whose linear
+    steady turn would need a reversed rudder (Ydelta < 0 or Ndelta > 0): its steady turn is no test of
+    the rudder (the linear hull turns by itself; the rudder only holds the turn against it).
     """
     c = _coefficients(ship)
     for field, value in (("turning_radius", turning_radius), ("rudder_angle", rudder_angle)):
@@ -113,5 +116,14 @@ def rudder_coefficients_from_turning(
     if lever == 0.0:
         raise ParameterError("ndelta_over_ydelta", "makes Nv - ratio*Yv zero: the rudder cannot turn the ship")
     delta = -rudder_angle
-    ydelta = c["u"] * _steady_turn_determinant(c) / (turning_radius * delta * lever)
-    return ydelta, ratio * ydelta
+    det = _steady_turn_determinant(c)
+    ydelta = c["u"] * det / (turning_radius * delta * lever)
+    ndelta = ratio * ydelta
+    if det < 0.0 and (ydelta < 0.0 or ndelta > 0.0):
+        raise ParameterError(
+            "turning_radius",
+            f"the hull is directionally unstable (Yv Nr - Nv (Yr - m u) = {det:.4g} < 0): its linear steady turn "
+            f"needs a reversed rudder (Ydelta = {ydelta:.4g}, Ndelta = {ndelta:+.4g}), so a turning test cannot "
+            "give the rudder; give Ydelta and Ndelta or the rudder's particulars",
+        )
+    return ydelta, ndelta

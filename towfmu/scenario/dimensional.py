@@ -71,7 +71,11 @@ TOP_KEYS = (
 )  # fmt: skip
 _SHIP_KEYS = ("name", "particulars", "length", "coefficient_length", "coefficients", "rudder")
 _PARTICULARS = ("length", "beam", "draught", "block_coefficient", "gyration_radius")
-_RUDDER_KEYS = ("Ydelta", "Ndelta", "turning_radius", "rudder_angle", "rudder_angle_deg", "ndelta_over_ydelta")
+_TURNING_KEYS = ("turning_radius", "rudder_angle", "rudder_angle_deg", "ndelta_over_ydelta")
+#: The rudder's particulars (MMG standard method, :mod:`towfmu.control.mmg_rudder`) and their kinds.
+_MMG_KEYS = {"area": "area", "span": "length", "aspect_ratio": None, "x_R": "length", "a_H": None,
+             "x_H": "length", "inflow_speed_ratio": None}  # fmt: skip
+_RUDDER_KEYS = ("Ydelta", "Ndelta", *_TURNING_KEYS, *_MMG_KEYS)
 #: Default step and stop time, in units of L/U (the nondimensional scenarios' defaults).
 DEFAULT_STEP = 0.01
 DEFAULT_STOP = 200.0
@@ -166,19 +170,29 @@ def _ship(value: Any, path: str, role: str, notes: list[ScenarioWarning]) -> tup
     if "rudder" in obj:
         if role != "leading":
             raise ScenarioError(join(path, "rudder"), "the trailing ship has no rudder in the model")
-        rudder, entry["rudder"] = _rudder(obj["rudder"], join(path, "rudder"), coeffs, coefficient_length)
+        rudder, entry["rudder"] = _rudder(obj["rudder"], join(path, "rudder"), coeffs, coefficient_length, length)
     elif role == "leading":
         raise ScenarioError(join(path, "rudder"), "missing (the leading ship carries the rudder)")
     ship = ShipData(**coeffs, **rudder, name=name)
     return ship, length, coefficient_length, entry
 
 
-def _rudder(value: Any, path: str, coeffs: Mapping[str, float], coefficient_length: float) -> tuple[dict, dict]:
+def _rudder(
+    value: Any, path: str, coeffs: Mapping[str, float], coefficient_length: float, length: float
+) -> tuple[dict, dict]:
+    """The leading ship's rudder: Ydelta/Ndelta, a turning test, or the rudder's particulars."""
     obj = check_object(value, path, _RUDDER_KEYS)
+    ways = [
+        (w, [k for k in keys if k in obj])
+        for w, keys in (("Ydelta and Ndelta", RUDDER_COEFFICIENT_NAMES), ("a turning test", _TURNING_KEYS),
+                        ("the rudder's particulars", tuple(_MMG_KEYS)))
+        if any(k in obj for k in keys)
+    ]  # fmt: skip
+    if len(ways) > 1:
+        raise ScenarioError(join(path, ways[1][1][0]), f"give {ways[0][0]}, or {ways[1][0]}, not both")
+    if any(k in obj for k in _MMG_KEYS):
+        return _rudder_from_particulars(obj, path, coefficient_length, length)
     if "Ydelta" in obj or "Ndelta" in obj:
-        for key in ("turning_radius", "rudder_angle", "rudder_angle_deg", "ndelta_over_ydelta"):
-            if key in obj:
-                raise ScenarioError(join(path, key), "give Ydelta and Ndelta, or a turning test, not both")
         out = {k: _number(obj[k], join(path, k)) if k in obj else None for k in RUDDER_COEFFICIENT_NAMES}
         for k, v in out.items():
             if v is None:
@@ -200,6 +214,39 @@ def _rudder(value: Any, path: str, coeffs: Mapping[str, float], coefficient_leng
         field = getattr(exc, "field", "turning_radius")
         raise ScenarioError(join(path, field), getattr(exc, "reason", str(exc))) from None
     entry = {"turning_radius": radius, "rudder_angle": angle, "ndelta_over_ydelta": ratio}
+    return {"Ydelta": yd, "Ndelta": nd}, entry
+
+
+def _rudder_from_particulars(
+    obj: Mapping[str, Any], path: str, coefficient_length: float, length: float
+) -> tuple[dict, dict]:
+    """Ydelta, Ndelta on ``coefficient_length`` from area, span or aspect ratio, x_R, a_H, x_H [m]."""
+    from towfmu.control.mmg_rudder import RudderParticulars, rudder_coefficients_from_particulars
+
+    if "area" not in obj:
+        raise ScenarioError(join(path, "area"), "missing (the rudder's area, m2)")
+    _one_of(obj, path, ("span", "aspect_ratio"))
+    if "span" not in obj and "aspect_ratio" not in obj:
+        raise ScenarioError(join(path, "aspect_ratio"), "missing (the rudder's aspect ratio, or its span in m)")
+    vals: dict[str, float] = {}
+    for key, kind in _MMG_KEYS.items():
+        if key in obj:
+            if key in ("area", "span", "aspect_ratio", "inflow_speed_ratio"):
+                vals[key] = _positive(obj, key, path, kind=kind)
+            else:
+                vals[key] = (
+                    _number(obj[key], join(path, key)) if kind is None else quantity(obj[key], kind, join(path, key))
+                )
+    for key in ("x_R", "x_H"):
+        if key in vals and not -length <= vals[key] <= length:
+            raise ScenarioError(join(path, key), f"must be within the ship's length of amidships "
+                                f"([-{length:g}, {length:g}] m, aft negative), got {vals[key]:g}")  # fmt: skip
+    try:
+        rudder = RudderParticulars.with_defaults(length, **vals)
+        yd, nd = rudder_coefficients_from_particulars(rudder, coefficient_length)
+    except ValueError as exc:
+        raise ScenarioError(join(path, getattr(exc, "field", "area")), getattr(exc, "reason", str(exc))) from None
+    entry = dataclasses.asdict(rudder)
     return {"Ydelta": yd, "Ndelta": nd}, entry
 
 
