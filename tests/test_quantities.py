@@ -183,3 +183,40 @@ def test_wrong_dimension_through_the_command_line(tmp_path: Path) -> None:
     )  # fmt: skip
     assert p.returncode == 2
     assert p.stderr.strip().splitlines() == ['error: towline.tension: "95 m" is a length, expected a force [N]']
+
+
+def test_study_and_design_specs_with_units_on_an_si_base() -> None:
+    import numpy as np
+
+    from towfmu.studies.design_spec import parse_design_spec
+    from towfmu.studies.spec import parse_spec
+
+    studies = ROOT / "scenarios" / "studies"
+    plain = json.loads((studies / "mariner_tc.json").read_text())
+    written = dict(plain, vary={"parameter": "tc", "start": "10 s", "stop": "2 min", "step": "1 s"},
+                   series={"tension": ["40 kN", "58 kN", 80000]})  # fmt: skip
+    a = parse_spec(plain, origin="mariner_tc.json", base_dir=studies)
+    b = parse_spec(written, origin="mariner_tc.json", base_dir=studies)
+    assert np.array_equal(a.vary.values, b.vary.values) and np.array_equal(a.series[0].values, b.series[0].values)
+    with pytest.raises(ScenarioError) as exc:
+        parse_spec(dict(plain, series={"tension": ["40 m"]}), origin="x.json", base_dir=studies)
+    assert str(exc.value) == 'series.tension[0]: "40 m" is a length, expected a force [N]'
+    with pytest.raises(ScenarioError) as exc:
+        parse_spec(dict(plain, series={"trailing.Yv": ["0.1 m"]}), origin="x.json", base_dir=studies)
+    assert exc.value.field == "series.trailing.Yv[0]" and "plain number" in exc.value.reason
+    nondimensional = json.loads((studies / "appendix_i.json").read_text())
+    nondimensional["vary"]["start"] = "1 s"
+    with pytest.raises(ScenarioError) as exc:
+        parse_spec(nondimensional, origin="x.json", base_dir=studies)
+    assert exc.value.field == "vary.start" and "a nondimensional scenario takes plain numbers" in exc.value.reason
+
+    design = ROOT / "scenarios" / "design"
+    base = {"base": "../mariner_tow.json"}
+    s1 = parse_design_spec(base | {"envelope": {"tension": ["40 kN", "80 kN"], "length": ["0.1 km", 200]},
+                                   "effort": {"pole_placement_time_constant": "1 min"}}, base_dir=design)  # fmt: skip
+    s2 = parse_design_spec(base | {"envelope": {"tension": [40000, 80000], "length": [100, 200]},
+                                   "effort": {"pole_placement_time_constant": 60}}, base_dir=design)  # fmt: skip
+    assert all(np.array_equal(s1.axes[k], s2.axes[k]) for k in s2.axes) and s1.effort == s2.effort
+    with pytest.raises(ScenarioError) as exc:
+        parse_design_spec(base | {"effort": {"angle": "35 m"}}, base_dir=design)
+    assert str(exc.value) == 'effort.angle: "35 m" is a length, expected an angle [rad]'

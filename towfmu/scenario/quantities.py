@@ -25,7 +25,7 @@ from towfmu.errors import ScenarioError
 from towfmu.physics.units import KINDS
 from towfmu.scenario.validation import number
 
-__all__ = ["PINT_UNITS", "dimension_name", "is_quantity_text", "quantity", "registry"]
+__all__ = ["PINT_UNITS", "dimension_name", "is_quantity_text", "quantity", "quantity_tree", "registry"]
 
 #: The SI unit strings of :data:`towfmu.physics.units.KINDS` in pint's syntax.
 PINT_UNITS: dict[str, str] = {
@@ -102,8 +102,8 @@ def quantity(value: Any, kind: str, path: str, *, si: bool = True) -> float:
     path: the field's dotted path, for the error. Raises ScenarioError (wrong dimension, unknown unit,
     a string without a unit, a string in a nondimensional scenario, a non-finite value).
     """
-    if not isinstance(value, str):
-        return number(value, path)
+    if not isinstance(value, str) or not (si or is_quantity_text(value)):
+        return number(value, path)  # "expected a number, got a string" for a bare "0.1" here
     if not si:
         raise ScenarioError(
             path, f'"{value}": a nondimensional scenario takes plain numbers (units need "units": "SI")'
@@ -138,3 +138,31 @@ def quantity(value: Any, kind: str, path: str, *, si: bool = True) -> float:
 def _short(exc: Exception) -> str:
     text = str(exc).strip().splitlines()
     return text[0] if text else type(exc).__name__
+
+
+def quantity_tree(value: Any, kind: str | None, path: str, *, si: bool = True) -> Any:
+    """``value`` with its strings read as quantities of ``kind`` (:func:`quantity`): a number or a
+    string, a list of them, or a spec's range object (its ``values``, ``start``, ``stop``, ``step``).
+    Anything else is returned as it is, for the spec's own reader to judge. ``kind`` None: a field
+    that takes plain numbers (a prime coefficient), where a string with a unit is refused."""
+    if isinstance(value, str):
+        if kind is None:
+            if is_quantity_text(value):
+                raise ScenarioError(path, f'"{value}": this field takes a plain number')
+            return value
+        return quantity(value, kind, path, si=si)
+    if isinstance(value, list):
+        if not any(isinstance(v, str) for v in value):
+            return value
+        return [quantity_tree(v, kind, f"{path}[{i}]", si=si) if isinstance(v, str) else v for i, v in enumerate(value)]
+    if isinstance(value, dict):
+        keys = [k for k in ("values", "start", "stop", "step") if k in value]
+        if not any(isinstance(value[k], (str, list)) for k in keys):
+            return value
+        out = type(value)(value)
+        if hasattr(value, "duplicates"):
+            out.duplicates = value.duplicates
+        for k in keys:
+            out[k] = quantity_tree(value[k], kind, f"{path}.{k}", si=si)
+        return out
+    return value

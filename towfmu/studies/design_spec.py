@@ -50,6 +50,7 @@ from towfmu.errors import ScenarioError
 from towfmu.scenario import ATTACHMENT_RANGE, Scenario, parse_scenario, read_scenario_json
 from towfmu.scenario.validation import check_object, number, type_name
 from towfmu.studies.spec import base_scenario_dict
+from towfmu.studies.spec_quantities import read_quantities
 from towfmu.studies.uncertainty import relative_deviations
 from towfmu.studies.uncertainty_spec import UncertaintySpec, load_uncertainty_spec
 
@@ -283,7 +284,7 @@ def _base(value: Any, base_dir: Optional[Path], axes: Mapping[str, NDArray]) -> 
 def parse_design_spec(data: Any, origin: str = "<dict>", base_dir: Optional[Path] = None) -> DesignSpec:
     """Validate a design spec (JSON-like dict); ``origin`` a file path (its stem is the default
     name) or ``"<dict>"``; ``base_dir``: where a base scenario path is relative to. Raises ScenarioError."""
-    obj = check_object(data, "", _TOP_KEYS, root="spec")
+    obj = check_object(read_quantities(data, base_dir), "", _TOP_KEYS, root="spec")  # "120 kN" with an SI base
     if "name" in obj:
         name = obj["name"]
         if not isinstance(name, str) or not _NAME_RE.match(name):

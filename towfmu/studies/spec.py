@@ -57,6 +57,7 @@ from towfmu.scenario.validation import check_object
 from towfmu.scenario.validation import number as _number
 from towfmu.scenario.validation import type_name as _type_name
 from towfmu.studies.parameters import EXTRACTIONS, METHODS, AnalyticModel, Parameter, parameter, parameter_of
+from towfmu.studies.spec_quantities import read_quantities
 
 __all__ = [
     "base_scenario_dict",
@@ -432,6 +433,7 @@ def parse_spec(data: Any, origin: str = "<dict>", kind: Optional[str] = None,
     """
     if not isinstance(data, Mapping):
         raise ScenarioError("spec", f"expected an object, got {_type_name(data)}")
+    data = read_quantities(data, base_dir)  # "120 kN" with an SI base
     study = data.get("study", kind)
     if study is None:
         study = "region" if "y" in data else "sweep"
