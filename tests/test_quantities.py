@@ -220,3 +220,15 @@ def test_study_and_design_specs_with_units_on_an_si_base() -> None:
     with pytest.raises(ScenarioError) as exc:
         parse_design_spec(base | {"effort": {"angle": "35 m"}}, base_dir=design)
     assert str(exc.value) == 'effort.angle: "35 m" is a length, expected an angle [rad]'
+
+
+def test_ship_clarke_takes_lengths_with_units(capsys) -> None:
+    from towfmu.cli.ship import main
+
+    argv = ["clarke", "--beam", "10", "--block-coefficient", "0.55", "--gyration-radius", "8", "--json"]
+    assert main([*argv, "--length", "32", "--draught", "4.5"]) == 0
+    plain = json.loads(capsys.readouterr().out)
+    assert main([*argv, "--length", "32 m", "--draught", "450 cm"]) == 0
+    assert json.loads(capsys.readouterr().out) == plain
+    assert main([*argv, "--length", "32 kN", "--draught", "4.5"]) == 2
+    assert capsys.readouterr().err.strip() == 'error: --length: "32 kN" is a force, expected a length [m]'

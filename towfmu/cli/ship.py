@@ -18,14 +18,15 @@ import sys
 from collections.abc import Sequence
 
 from towfmu.cli.common import EXIT_OK, CommandParser, run_command
-from towfmu.errors import FieldError
+from towfmu.errors import FieldError, ScenarioError
 from towfmu.physics.clarke import CLARKE_COEFFICIENTS, Particulars, clarke_coefficients, range_warnings
+from towfmu.scenario.quantities import is_quantity_text, quantity
 
 __all__ = ["build_parser", "main"]
 
 PROG = "towfmu ship"
 _OPTIONS = (
-    ("length", "L", "length between perpendiculars L [m]"),
+    ("length", "L", "length between perpendiculars L [m] (a number, or with a unit: '105 ft')"),
     ("beam", "B", "beam B [m]"),
     ("draught", "T", "draught T [m]"),
     ("block-coefficient", "CB", "block coefficient Cb [-]"),
@@ -52,12 +53,31 @@ def build_parser() -> argparse.ArgumentParser:
     )
     c.error = p.error  # type: ignore[method-assign]  # one-line usage errors for the subcommand too
     for name, metavar, text in _OPTIONS:
-        c.add_argument(f"--{name}", metavar=metavar, type=float, required=name != "gyration-radius", help=text)
+        c.add_argument(f"--{name}", metavar=metavar, required=name != "gyration-radius", help=text)
     c.add_argument("--json", action="store_true", help="print one JSON object (m, Iz, Yv, ..., Nrdot)")
     return p
 
 
+def _value(text: str | None, name: str) -> float | None:
+    """An option's value: a plain number (metres, or Cb) or a length such as "160.93 m"."""
+    if text is None:
+        return None
+    field = f"--{name}"
+    try:
+        return float(text)
+    except ValueError:
+        if name == "block-coefficient" or not is_quantity_text(text):
+            raise FieldError(field, f"not a number: {text!r}") from None
+    try:
+        return quantity(text, "length", field)
+    except ScenarioError as exc:
+        raise FieldError(field, exc.reason) from None
+
+
 def _clarke(args: argparse.Namespace) -> int:
+    for name, _, _ in _OPTIONS:
+        dest = name.replace("-", "_")
+        setattr(args, dest, _value(getattr(args, dest), name))
     k = args.gyration_radius if args.gyration_radius is not None else 0.25 * args.length
     part = Particulars(args.length, args.beam, args.draught, args.block_coefficient, k)
     try:
