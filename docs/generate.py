@@ -936,6 +936,105 @@ def autopilot_checks() -> str:
     )
 
 
+# --------------------------------------------------------------------------- real-units.md: units, sanity, rudder
+
+#: The tug and barge of real-units.md (every dimensional value a quantity with its unit).
+TUG_BARGE = {
+    "name": "tug_barge", "units": "SI", "speed": "6 kn",
+    "ships": {"leading": {"name": "tug", "particulars": {"length": "32 m", "beam": "10 m", "draught": "4.5 m",
+                                                         "block_coefficient": 0.55, "gyration_radius": "8 m"},
+                          "rudder": {"Ydelta": 0.02, "Ndelta": -0.01}},
+              "trailing": {"name": "barge", "particulars": {"length": "90 m", "beam": "24 m", "draught": "4 m",
+                                                            "block_coefficient": 0.85, "gyration_radius": "22 m"}}},
+    "towline": {"tension": "120 kN", "length": "150 m", "attachment_leading": "4 m", "attachment_trailing": "45 m"},
+    "controller": {"time_constant": "10 s", "rudder_limit": "35 deg"},
+    "initial": {"y1": "1 m"},
+}  # fmt: skip
+
+
+def _run_scenario_lines(scenario: dict, *extra: str) -> str:
+    """What ``python -m towfmu.run FILE --stop-time 0 --linearize analytic`` prints on stderr (warnings,
+    errors), the file holding ``scenario``."""
+    import json
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "tow.json"
+        path.write_text(json.dumps(scenario), encoding="utf-8")
+        import os
+        import subprocess
+
+        env = {**os.environ, "PYTHONPATH": str(ROOT)}
+        cmd = [sys.executable, "-m", "towfmu.run", str(path), "--stop-time", "0", "--linearize", "analytic",
+               "--out", str(Path(tmp) / "out"), *extra]  # fmt: skip
+        p = subprocess.run(cmd, cwd=ROOT, capture_output=True, text=True, env=env)
+    return p.stderr
+
+
+@generator
+def quantity_refusal_example() -> str:
+    """A tension written as a length: the one line ``towfmu run`` gives."""
+    bad = {**TUG_BARGE, "towline": {**TUG_BARGE["towline"], "tension": "95 m"}}
+    return '```\n$ python -m towfmu.run tow.json      # "tension": "95 m"\n' + _run_scenario_lines(bad) + "```\n"
+
+
+@generator
+def sanity_slip_example() -> str:
+    """The tug and barge at 6 kn and with 6 kn written as ``"speed_knots": 3.087``: the barge's resistance."""
+    from towfmu.physics.resistance import resistance_from_particulars
+    from towfmu.physics.units import KNOT
+
+    rows = ["| speed | barge's resistance | 120 kN is | warning |", "|---|---|---|---|"]
+    for label, knots in (("6 kn", 6.0), ('"speed_knots": 3.087 (6 kn in m/s)', 3.087)):
+        r = resistance_from_particulars(knots * KNOT, 1025.0, 90.0, 24.0, 4.0, 0.85)
+        ratio = 120000.0 / r.resistance
+        warn = "tension_high" if ratio > 5 else ("tension_low" if ratio < 0.2 else "none")
+        rows.append(f"| {label} | {r.resistance / 1000:.2f} kN (1 + k = {1 + r.form_factor:.3g}, "
+                    f"C_F = {r.friction_coefficient:.3g}) | {ratio:.3g} times | {warn} |")  # fmt: skip
+    slip = {k: v for k, v in TUG_BARGE.items() if k != "speed"} | {"speed_knots": 3.087}
+    line = [x for x in _run_scenario_lines(slip).splitlines() if "towline.tension" in x]
+    return "\n".join(rows) + "\n\n```\n" + "\n".join(line) + "\n```\n"
+
+
+@generator
+def mmg_rudder_example() -> str:
+    """``towfmu rudder`` from a rudder's particulars, and the turning test's refusal for the tug."""
+    args = ["towfmu.rudder", "--length", "32", "--area", "4.8", "--span", "2.4"]
+    out = "```\n$ python -m " + " ".join(args) + "\n" + _command(args)
+    clarke = _command(["towfmu.ship", "clarke", "--length", "32", "--beam", "10", "--draught", "4.5",
+                       "--block-coefficient", "0.55", "--gyration-radius", "8", "--json"]).splitlines()  # fmt: skip
+    coefficients = [x for x in clarke if x.startswith("{")][0]
+    turn = [
+        "towfmu.rudder",
+        "--coefficients",
+        coefficients,
+        "--length",
+        "32",
+        "--radius-m",
+        "100",
+        "--rudder-angle-deg",
+        "15",
+    ]
+    shown = " ".join(turn).replace(coefficients, '"$(towfmu ship clarke ... --json)"')
+    return out + "$ python -m " + shown + "    # the tug, from Clarke\n" + _command(turn) + "```\n"
+
+
+@generator
+def kvlcc2_rudder_check() -> str:
+    """The KVLCC2 rudder of Yasukawa and Yoshimura (2015) through the linearisation."""
+    from towfmu.control.mmg_rudder import (
+        RudderParticulars,
+        fujii_normal_force_slope,
+        rudder_coefficients_from_particulars,
+    )
+
+    L, d = 7.0, 0.46
+    rudder = RudderParticulars.with_defaults(L, area=L * d / 46.8, aspect_ratio=1.827)
+    yd, nd = rudder_coefficients_from_particulars(rudder, L)
+    return (f"f_alpha = {fujii_normal_force_slope(1.827):.4g}, Ydelta = {yd:.4g}, Ndelta = {nd:.4g} "
+            f"(prime on L), Ndelta/Ydelta = {nd / yd:.3f}")  # fmt: skip
+
+
 # --------------------------------------------------------------------------- the machinery
 
 

@@ -108,3 +108,14 @@ def test_warnings_reach_the_terminal_linear_json_and_the_report(tmp_path: Path) 
     assert linear["warnings"][-1]["values"]["tension_N"] == 120000
     html = (out / "report.html").read_text()
     assert html.count("warning: ") == 4 and "12.2 times the calm-water resistance" in html
+
+
+def test_the_froude_numbers_in_the_docs() -> None:
+    text = " ".join((ROOT / "docs" / "real-units.md").read_text(encoding="utf-8").split())
+    slow = [froude_number(3.087 * KNOT, L) for L in (32, 90)]
+    fast = [froude_number(6 * KNOT, L) for L in (32, 90)]
+    sentence = (
+        f"({slow[0]:.2f} and {slow[1]:.2f} at 3.087 kn, {fast[0]:.2f} and {fast[1]:.2f} at 6 kn, all inside 0.02-0.45)"
+    )
+    assert sentence in text
+    assert all(0.02 < f < 0.45 for f in slow + fast)
