@@ -174,3 +174,9 @@ def test_cli_rudder_particulars(capsys) -> None:
     )
     assert (values["Ydelta"], values["Ndelta"]) == pytest.approx(expect, rel=1e-5)
     assert DEFAULTS["x_H_over_L"] * 32 == pytest.approx(-14.848)
+
+
+def test_the_normalised_source_reads_back_to_the_same_scenario() -> None:
+    sc = parse_scenario(tug({"area": "4.8 m^2", "span": "2.4 m", "x_R": "-15 m"}))
+    assert sc.source["ships"]["leading"]["rudder"]["area"] == 4.8
+    assert parse_scenario(sc.source) == sc

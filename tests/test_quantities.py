@@ -232,3 +232,9 @@ def test_ship_clarke_takes_lengths_with_units(capsys) -> None:
     assert json.loads(capsys.readouterr().out) == plain
     assert main([*argv, "--length", "32 kN", "--draught", "4.5"]) == 2
     assert capsys.readouterr().err.strip() == 'error: --length: "32 kN" is a force, expected a length [m]'
+
+
+def test_a_scenario_with_units_reads_back_from_its_source_in_plain_numbers() -> None:
+    sc = parse_scenario(_without(tug_barge(speed="6 kn", towline={"tension": "120 kN", "length": "0.15 km"})))
+    assert sc.source["towline"]["tension"] == 120000.0 and sc.source["towline"]["length"] == 150.0
+    assert parse_scenario(sc.source) == sc
