@@ -238,3 +238,12 @@ def test_a_scenario_with_units_reads_back_from_its_source_in_plain_numbers() -> 
     sc = parse_scenario(_without(tug_barge(speed="6 kn", towline={"tension": "120 kN", "length": "0.15 km"})))
     assert sc.source["towline"]["tension"] == 120000.0 and sc.source["towline"]["length"] == 150.0
     assert parse_scenario(sc.source) == sc
+
+
+def test_a_huge_integer_is_still_too_large() -> None:
+    from towfmu.scenario import loads_scenario_json
+
+    text = json.dumps(TUG_BARGE).replace('"tension": 120000', '"tension": 1' + "0" * 400)
+    with pytest.raises(ScenarioError) as exc:
+        parse_scenario(loads_scenario_json(text))
+    assert exc.value.field == "towline.tension" and "too large" in exc.value.reason

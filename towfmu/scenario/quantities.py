@@ -23,7 +23,7 @@ from typing import Any
 
 from towfmu.errors import ScenarioError
 from towfmu.physics.units import KINDS
-from towfmu.scenario.validation import number
+from towfmu.scenario.validation import HugeInteger, number
 
 __all__ = ["PINT_UNITS", "dimension_name", "is_quantity_text", "quantity", "quantity_tree", "registry"]
 
@@ -102,7 +102,7 @@ def quantity(value: Any, kind: str, path: str, *, si: bool = True) -> float:
     path: the field's dotted path, for the error. Raises ScenarioError (wrong dimension, unknown unit,
     a string without a unit, a string in a nondimensional scenario, a non-finite value).
     """
-    if not isinstance(value, str) or not (si or is_quantity_text(value)):
+    if isinstance(value, HugeInteger) or not isinstance(value, str) or not (si or is_quantity_text(value)):
         return number(value, path)  # "expected a number, got a string" for a bare "0.1" here
     if not si:
         raise ScenarioError(
@@ -145,7 +145,7 @@ def quantity_tree(value: Any, kind: str | None, path: str, *, si: bool = True) -
     string, a list of them, or a spec's range object (its ``values``, ``start``, ``stop``, ``step``).
     Anything else is returned as it is, for the spec's own reader to judge. ``kind`` None: a field
     that takes plain numbers (a prime coefficient), where a string with a unit is refused."""
-    if isinstance(value, str):
+    if isinstance(value, str) and not isinstance(value, HugeInteger):
         if kind is None:
             if is_quantity_text(value):
                 raise ScenarioError(path, f'"{value}": this field takes a plain number')
