@@ -247,3 +247,20 @@ def test_a_huge_integer_is_still_too_large() -> None:
     with pytest.raises(ScenarioError) as exc:
         parse_scenario(loads_scenario_json(text))
     assert exc.value.field == "towline.tension" and "too large" in exc.value.reason
+
+
+def test_no_arithmetic_is_evaluated() -> None:
+    """A power tower would take pint hours to evaluate: refused before pint sees it (in a subprocess,
+    so that a regression fails on the timeout instead of hanging the suite)."""
+    code = (
+        "from towfmu.scenario.quantities import quantity\n"
+        "from towfmu.errors import ScenarioError\n"
+        "for text in ('9**9**9 m', '9 m**9**9', '2 m^99^99', '1 m ** 1000'):\n"
+        "    try:\n"
+        "        quantity(text, 'length', 'f')\n"
+        "    except ScenarioError as exc:\n"
+        "        print(exc.reason)\n"
+    )
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, timeout=60)
+    assert p.returncode == 0, p.stderr
+    assert len(p.stdout.splitlines()) == 4 and all("cannot read the unit" in x for x in p.stdout.splitlines())

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import functools
 import math
+import re
 from typing import Any
 
 from towfmu.errors import ScenarioError
@@ -62,6 +63,15 @@ _NAMING_ORDER = (
     "length", "time", "speed", "rate", "force", "moment", "mass", "inertia", "area", "density",
     "acceleration", "angular_acceleration", "gain_v", "gain_y", "dimensionless",
 )  # fmt: skip
+
+
+#: A quantity's text: a decimal number, then its unit (read by pint's unit parser only: no arithmetic
+#: on numbers, so no "9**9**9" to evaluate).
+_QUANTITY = re.compile(r"^\s*(?P<number>[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?)\s*(?P<unit>.*?)\s*$", re.S)
+#: Unit text refused before pint sees it: digit runs of more than two digits or chained powers.
+_UNSAFE_UNIT = re.compile(r"\d{3,}|(\*\*|\^)\s*[-+(]*\s*\d*\.?\d*\s*\)?\s*(\*\*|\^)")
+#: The longest unit text read.
+MAX_UNIT_TEXT = 40
 
 
 @functools.lru_cache(maxsize=1)
@@ -112,22 +122,27 @@ def quantity(value: Any, kind: str, path: str, *, si: bool = True) -> float:
     expected = f"{_words(kind)} [{si_unit}]"
     if not any(c.isdigit() for c in value):
         raise ScenarioError(path, f'"{value}" has no number; expected {expected}, e.g. a plain number')
+    match = _QUANTITY.match(value)
+    if match is None:
+        raise ScenarioError(path, f'cannot read "{value}" as a number followed by a unit; expected {expected}')
+    magnitude, unit_text = float(match.group("number")), match.group("unit").strip()
+    if not unit_text:
+        raise ScenarioError(path, f'"{value}" has no unit: write a plain number (in {si_unit}) or a unit')
+    if len(unit_text) > MAX_UNIT_TEXT or _UNSAFE_UNIT.search(unit_text):
+        raise ScenarioError(path, f'cannot read the unit of "{value}" (write it plainly, e.g. "kg/m^3")')
     ureg = registry()
     try:
-        q = ureg.Quantity(value.strip())
+        units = ureg.parse_units(unit_text)
     except Exception as exc:  # noqa: BLE001 - pint raises several kinds of parse errors
         raise ScenarioError(path, f'cannot read "{value}" as a quantity ({_short(exc)}); expected {expected}') from None
-    magnitude = getattr(q, "magnitude", q)
-    if isinstance(magnitude, bool) or not isinstance(magnitude, (int, float)):
-        raise ScenarioError(path, f'cannot read "{value}" as a number with a unit; expected {expected}')
-    if not hasattr(q, "units") or q.unitless:
+    if units.dimensionless and str(units) in ("", "dimensionless"):
         raise ScenarioError(path, f'"{value}" has no unit: write a plain number (in {si_unit}) or a unit')
     target = ureg.parse_units(PINT_UNITS[si_unit])
-    if q.dimensionality != target.dimensionality:
-        raise ScenarioError(path, f'"{value}" is {dimension_name(q.dimensionality)}, expected {expected}')
+    if units.dimensionality != target.dimensionality:
+        raise ScenarioError(path, f'"{value}" is {dimension_name(units.dimensionality)}, expected {expected}')
     try:
-        factor = float(ureg.Quantity(1.0, q.units).to(target).magnitude)
-        x = float(magnitude) * factor
+        factor = float(ureg.Quantity(1.0, units).to(target).magnitude)
+        x = magnitude * factor
     except Exception as exc:  # noqa: BLE001 - offset units (degC) and overflow
         raise ScenarioError(path, f'cannot convert "{value}" to {si_unit} ({_short(exc)})') from None
     if not math.isfinite(x):
