@@ -10,9 +10,11 @@ A string of the wrong dimension is refused naming the field and both dimensions:
 A nondimensional scenario takes plain numbers (its values are in ship lengths, L/U, ...: a unit
 would have no meaning there).
 
-One :class:`pint.UnitRegistry` serves the whole package, created at the first string read
-(:func:`registry`); the conversion is ``magnitude x factor(unit)``, so ``"6 kn"`` gives exactly
-``6 * KNOT`` (the value of ``"speed_knots": 6``) and ``"35 deg"`` exactly ``math.radians(35)``.
+The text is a decimal number followed by a unit (``"6 kn"``, ``"1.025 t/m^3"``, ``"0.1 deg/s"``): pint
+reads the unit only, so no arithmetic is evaluated. One :class:`pint.UnitRegistry` serves the whole
+package, created at the first string read (:func:`registry`); the conversion is
+``number x factor(unit)``, so ``"6 kn"`` gives exactly ``6 * KNOT`` (the value of ``"speed_knots": 6``)
+and ``"35 deg"`` exactly ``math.radians(35)``.
 """
 
 from __future__ import annotations
