@@ -31,6 +31,7 @@ __all__ = [
     "plant_matrices",
     "poles_for_time_constant",
     "place_single_input",
+    "controllability_ratio",
     "pole_placement_gains",
     "gains_for",
 ]
@@ -91,6 +92,31 @@ def _characteristic_coefficients(poles: NDArray) -> NDArray:
     return coeffs
 
 
+def _controllability_matrix(A: NDArray, B: NDArray) -> NDArray:
+    """C = [B, AB, ..., A^(n-1) B] (columns), (..., n, n)."""
+    cols = [B]
+    for _ in range(A.shape[-1] - 1):
+        cols.append(np.einsum("...ij,...j->...i", A, cols[-1]))
+    return np.stack(cols, axis=-1)
+
+
+def _ratio(C: NDArray) -> NDArray:
+    hadamard = np.prod(np.linalg.norm(C, axis=-2), axis=-1)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.abs(np.linalg.det(C)) / hadamard
+
+
+def controllability_ratio(A: ArrayLike, B: ArrayLike) -> NDArray[np.float64]:
+    """|det C| / (product of C's column norms) in [0, 1] (...) of single-input plants A (..., n, n),
+    B (..., n), C the controllability matrix; NaN for a non-finite plant. Pole placement
+    (:func:`place_single_input`) needs it above :data:`CONTROLLABILITY_TOL` at every batch point."""
+    A = np.asarray(A, dtype=float)
+    B = np.asarray(B, dtype=float)
+    n = A.shape[-1]
+    shape = np.broadcast_shapes(A.shape[:-2], B.shape[:-1])
+    return _ratio(_controllability_matrix(np.broadcast_to(A, shape + (n, n)), np.broadcast_to(B, shape + (n,))))
+
+
 def place_single_input(A: ArrayLike, B: ArrayLike, poles: ArrayLike) -> NDArray[np.float64]:
     """Ackermann's formula K = e_n^T C^-1 p(A), batched: A (..., n, n), B (..., n), poles (..., n).
 
@@ -103,14 +129,8 @@ def place_single_input(A: ArrayLike, B: ArrayLike, poles: ArrayLike) -> NDArray[
     n = A.shape[-1]
     shape = np.broadcast_shapes(A.shape[:-2], B.shape[:-1], poles.shape[:-1])
     A = np.broadcast_to(A, shape + (n, n))
-    # Controllability matrix C = [B, AB, ..., A^(n-1) B] (columns) and powers of A.
-    cols = [np.broadcast_to(B, shape + (n,))]
-    for _ in range(n - 1):
-        cols.append(np.einsum("...ij,...j->...i", A, cols[-1]))
-    C = np.stack(cols, axis=-1)
-    hadamard = np.prod(np.linalg.norm(C, axis=-2), axis=-1)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.abs(np.linalg.det(C)) / hadamard
+    C = _controllability_matrix(A, np.broadcast_to(B, shape + (n,)))
+    ratio = _ratio(C)
     if np.any(~(ratio > CONTROLLABILITY_TOL)):
         raise ParameterError(
             "ship",

@@ -73,8 +73,10 @@ def _eigen_rows(analysis: Any) -> list[dict[str, str]]:
 
 def _uncertainty_context(unc: Any) -> dict[str, Any]:
     lo, hi = unc.wilson
-    headline = (f"Probability of instability {unc.probability:.4g} ({unc.unstable} of {unc.degree.size} samples; "
+    headline = (f"Probability of instability {unc.probability:.4g} ({unc.unstable} of {unc.valid} valid samples; "
                 f"95 % Wilson interval [{lo:.4g}, {hi:.4g}])")  # fmt: skip
+    if unc.failed:
+        headline += f". Left out of the statistics: {unc.failure_sentence()}"
     figs = [{"src": figures.degree_histogram(unc), "caption": "Degree of stability of the samples"}]
     tc = figures.tc_histogram(unc)
     if tc:

@@ -41,7 +41,7 @@ from typing import Any, Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from towfmu.control.gains import pole_placement_gains
+from towfmu.control.gains import CONTROLLABILITY_TOL, controllability_ratio, plant_matrices, pole_placement_gains
 from towfmu.errors import ScenarioError
 from towfmu.linear.closed_form import coupled_matrix
 from towfmu.scenario import Scenario, parse_scenario
@@ -67,6 +67,7 @@ __all__ = [
     "SOBOL_OUTPUTS",
     "DEFAULT_SPREAD",
     "DISTRIBUTIONS",
+    "FAILURE_REASONS",
     "GAIN_MODES",
     "RegionProbability",
     "SampleModel",
@@ -76,6 +77,7 @@ __all__ = [
     "clopper_pearson",
     "critical_tc_samples",
     "draw_samples",
+    "failure_codes",
     "load_uncertainty_spec",
     "parse_spread",
     "probability_region",
@@ -92,6 +94,16 @@ CHUNK_SAMPLES = 25_000
 SOBOL_OUTPUTS = {"degree": lambda y: y, "unstable": lambda y: (y > 0.0).astype(float)}
 #: Default Sobol base sample count (n (d + 2) evaluations: 81,920 for the 18 default coefficients).
 DEFAULT_SOBOL_N = 4096
+#: Why a sample is left out of the statistics: code -> reason (code 0: a valid sample). The sample's
+#: coefficients describe no tow the closed form can evaluate (or no autopilot the thesis' pole
+#: placement can design); the nominal scenario itself failing so is an input error (exit 2).
+FAILURE_REASONS = {
+    1: "singular added-mass matrix ((m - Yvdot)(Iz - Nrdot) = Nvdot Yrdot on a ship)",
+    2: "uncontrollable from the rudder (pole placement impossible)",
+    3: "non-finite closed-loop matrix",
+}
+#: A ship's added-mass determinant smaller than this fraction of its two terms counts as singular.
+SINGULAR_TOL = 1e-12
 
 
 # --------------------------------------------------------------------------- the model and the samples
@@ -126,11 +138,66 @@ class SampleModel:
         """The degree of stability (...)."""
         return np.linalg.eigvals(self.matrices(values)).real.max(axis=-1)
 
+    def checked_degree(self, values: Mapping[str, NDArray]) -> tuple[NDArray[np.float64], NDArray[np.int8]]:
+        """(degree (n,), failure code (n,)) of n samples (values: name -> (n,)); a failed sample's
+        degree is NaN, its code a key of :data:`FAILURE_REASONS` (0: valid)."""
+        codes = failure_codes(self.base, values, self.gains)
+        D = np.full(codes.shape, np.nan)
+        ok = np.nonzero(codes == 0)[0]
+        if ok.size:
+            M = self.matrices({k: np.asarray(v)[ok] for k, v in values.items()})
+            finite = np.all(np.isfinite(M), axis=(-2, -1))
+            codes[ok[~finite]] = 3
+            if np.any(finite):
+                D[ok[finite]] = np.linalg.eigvals(M[finite]).real.max(axis=-1)
+        return D, codes
+
     def spectrum(self, values: Mapping[str, Any]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(degree, |Im| of the critical eigenvalue)."""
         from towfmu.studies.parameters import critical_eigenvalue
 
         return critical_eigenvalue(self.matrices(values))
+
+
+def _ship_coefficients(base: Scenario, values: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """The leading and trailing ships' coefficients (model units) with the ship parameters of
+    ``values`` (the base's units) replacing the base's; other parameters are ignored."""
+    from towfmu.studies.parameters import model_values, parameter
+
+    lead: dict[str, Any] = dict(base.leading.coefficients())
+    trail: dict[str, Any] = dict(base.trailing.coefficients())
+    for name, v in model_values(base, values).items():
+        p = parameter(name)
+        if p.ship is not None:
+            (lead if p.ship == "leading" else trail)[p.coefficient or ""] = np.asarray(v, dtype=float)
+    return lead, trail
+
+
+def failure_codes(base: Scenario, values: Mapping[str, Any], gains: str = "retune") -> NDArray[np.int8]:
+    """Why each of n samples (values: parameter name -> (n,), the base's units) cannot be evaluated:
+    codes (n,) of :data:`FAILURE_REASONS`, 0 for a valid sample. Checked: each ship's added-mass
+    determinant and, when the autopilot is placed on each sample (gains "retune" with a TC), the
+    controllability of the leading ship from its rudder (the test of
+    :func:`towfmu.control.gains.place_single_input`)."""
+    lead, trail = _ship_coefficients(base, values)
+    n = max([np.size(v) for v in values.values()] + [1])
+    codes = np.zeros(n, dtype=np.int8)
+    for c in (lead, trail):
+        a = (np.asarray(c["m"]) - c["Yvdot"]) * (np.asarray(c["Iz"]) - c["Nrdot"])
+        b = np.asarray(c["Nvdot"]) * c["Yrdot"]
+        singular = np.broadcast_to(~(np.abs(a - b) > SINGULAR_TOL * (np.abs(a) + np.abs(b))), (n,))
+        codes[singular & (codes == 0)] = 1
+    if gains == "retune" and base.controller.time_constant is not None:
+        ok = np.nonzero(codes == 0)[0]
+        sub = {k: (np.broadcast_to(v, (n,))[ok] if np.ndim(v) else v) for k, v in lead.items() if k != "name"}
+        ratio = controllability_ratio(*plant_matrices(sub)) if ok.size else np.zeros(0)
+        codes[ok[~(np.broadcast_to(ratio, ok.shape) > CONTROLLABILITY_TOL)]] = 2
+    return codes
+
+
+def failure_counts(codes: NDArray) -> dict[str, int]:
+    """{reason: number of samples} of the failed samples (codes of :func:`failure_codes`)."""
+    return {FAILURE_REASONS[int(c)]: int(np.sum(codes == c)) for c in np.unique(codes) if c != 0}
 
 
 @functools.lru_cache(maxsize=8)
@@ -184,21 +251,22 @@ def draw_samples(base: Scenario, spec: UncertaintySpec, start: int = 0, stop: Op
     return np.concatenate(parts) if parts else np.zeros((0, len(spec.parameters)))
 
 
-def _degree_task(base_json: str, spec: UncertaintySpec, chunk: int, n: int) -> NDArray[np.float64]:
+def _degree_task(base_json: str, spec: UncertaintySpec, chunk: int, n: int) -> tuple[NDArray, NDArray]:
+    """(degree (n,), failure code (n,)) of chunk ``chunk``."""
     base = _model(base_json, spec.gains).base
     x = _nominal(base, spec.parameters) * (1.0 + _relative(spec, chunk, n))
     values = {name: x[:, j] for j, name in enumerate(spec.parameters)}
-    return _model(base_json, spec.gains).degree(values)
+    return _model(base_json, spec.gains).checked_degree(values)
 
 
 class _SobolEvaluator:
-    """X (m, d) of parameter values -> degree of stability (m,); picklable."""
+    """X (m, d) of parameter values -> degree of stability (m,), NaN for a failed sample; picklable."""
 
     def __init__(self, base_json: str, names: tuple[str, ...], gains: str) -> None:
         self.base_json, self.names, self.gains = base_json, names, gains
 
     def __call__(self, X: NDArray) -> NDArray:
-        return _model(self.base_json, self.gains).degree({n: X[:, j] for j, n in enumerate(self.names)})
+        return _model(self.base_json, self.gains).checked_degree({n: X[:, j] for j, n in enumerate(self.names)})[0]
 
 
 def _sobol_problem(base: Scenario, spec: UncertaintySpec) -> dict[str, Any]:
@@ -242,16 +310,21 @@ def _tc_task(base_json: str, spec: UncertaintySpec, X: NDArray, tc0: float) -> N
 
 
 def critical_tc_samples(base: Scenario, spec: UncertaintySpec, count: int, executor: Any = None) -> NDArray:
-    """The critical TC (the crossing in TC nearest the scenario's TC, NaN if none in [TC/20, 20 TC])
-    of the first ``count`` samples; needs a TC controller."""
+    """The critical TC (the crossing in TC nearest the scenario's TC, NaN if none in [TC/20, 20 TC]
+    or the sample failed, :func:`failure_codes`) of the first ``count`` samples; needs a TC controller."""
     tc0 = base.controller.time_constant
     if tc0 is None:
         raise ScenarioError("controller", "the critical TC needs a controller given by its time constant")
     X = draw_samples(base, spec, 0, count)
+    ok = failure_codes(base, {n: X[:, j] for j, n in enumerate(spec.parameters)}, spec.gains) == 0
+    out = np.full(len(X), np.nan)
+    Xv = X[ok]
     base_json = json.dumps(base.source, sort_keys=True)
-    tasks = [(base_json, spec, X[s:e], float(tc0)) for s, e in _chunks(len(X), 500)]
+    tasks = [(base_json, spec, Xv[s:e], float(tc0)) for s, e in _chunks(len(Xv), 500)]
     ex = executor if executor is not None else _inline()
-    return np.concatenate(ex.map(_tc_task, tasks, desc="critical TC")) if tasks else np.zeros(0)
+    if tasks:
+        out[ok] = np.concatenate(ex.map(_tc_task, tasks, desc="critical TC"))
+    return out
 
 
 def _inline() -> Any:
@@ -300,7 +373,9 @@ def probability_region(base: Scenario, spec: UncertaintySpec, x_name: str = "len
                        nx: int = 25, ny: int = 25, x: Optional[NDArray] = None, tc: Optional[NDArray] = None,
                        executor: Any = None) -> RegionProbability:  # fmt: skip
     """P(D > 0) over (x_name, TC), x_name "length" or "tension"; the first ``samples`` samples at
-    every grid point (common random numbers). Default grids: geometric over [v/4, 4 v]."""
+    every grid point (common random numbers), the failed ones (:func:`failure_codes`; they do not
+    depend on the tension, the length or TC) left out: ``samples`` of the result counts the valid
+    ones. Default grids: geometric over [v/4, 4 v]."""
     from towfmu.studies.parameters import base_value
 
     if x_name not in ("length", "tension"):
@@ -312,6 +387,7 @@ def probability_region(base: Scenario, spec: UncertaintySpec, x_name: str = "len
     xs = np.geomspace(x0 / 4.0, x0 * 4.0, nx) if x is None else np.asarray(x, dtype=float)
     tcs = np.geomspace(tc0 / 4.0, tc0 * 4.0, ny) if tc is None else np.asarray(tc, dtype=float)
     X = draw_samples(base, spec, 0, samples)
+    X = X[failure_codes(base, {n: X[:, j] for j, n in enumerate(spec.parameters)}, spec.gains) == 0]
     base_json = json.dumps(base.source, sort_keys=True)
     ex = executor if executor is not None else _inline()
     parts = ex.map(_region_task, [(base_json, spec, X, x_name, float(v), tcs) for v in xs], desc="region")
@@ -344,11 +420,33 @@ class UncertaintyResult:
     #: The stages computed so far, and whether every stage asked for is done.
     stages: list[str] = field(default_factory=lambda: ["samples"])
     complete: bool = False
+    #: Each sample's failure code (:data:`FAILURE_REASONS`; 0 valid), (samples,); None: all valid.
+    failures: Optional[NDArray] = None
+
+    @property
+    def valid(self) -> int:
+        """The number of valid samples (the statistics are over these)."""
+        return int(self.degree.size if self.failures is None else np.sum(self.failures == 0))
+
+    @property
+    def failed(self) -> int:
+        """The number of samples left out (:data:`FAILURE_REASONS`)."""
+        return int(self.degree.size - self.valid)
+
+    def failure_reasons(self) -> dict[str, int]:
+        """{reason: count} of the samples left out."""
+        return {} if self.failures is None else failure_counts(self.failures)
 
     @property
     def probability(self) -> float:
-        """P(D > 0) = unstable / samples."""
-        return self.unstable / self.degree.size
+        """P(D > 0) = unstable / valid samples (NaN if no sample is valid)."""
+        return self.unstable / self.valid if self.valid else float("nan")
+
+    def failure_sentence(self) -> str:
+        """The samples left out, why, and what the statistics are over (one sentence)."""
+        why = "; ".join(f"{c} {r}" for r, c in self.failure_reasons().items())
+        return (f"{self.failed} of {self.degree.size} samples ({why}); the probability, its interval "
+                f"and the quantiles are over the {self.valid} valid samples")  # fmt: skip
 
     def describe(self) -> str:
         """A few lines for the terminal."""
@@ -362,9 +460,12 @@ class UncertaintyResult:
             f"spread {sp}, gains {s.gains}, seed {s.seed}; {self.elapsed.get('samples', 0):.2f} s on {self.executor}",
             f"  nominal degree of stability {self.nominal_degree:.6g} "
             f"({'stable' if self.nominal_degree < 0 else 'unstable'})",
-            f"  P(unstable) = {self.probability:.4g} ({self.unstable} of {n}); 95 % Wilson interval "
+            f"  P(unstable) = {self.probability:.4g} ({self.unstable} of {self.valid}"
+            f"{' valid' if self.failed else ''}); 95 % Wilson interval "
             f"[{lo:.4g}, {hi:.4g}] (+-{(hi - lo) / 2:.2g} from the sample count)",
         ]
+        if self.failed:
+            lines.append(f"  left out of the statistics: {self.failure_sentence()}")
         q = quantiles(self.degree)
         lines.append(f"  degree of stability: median {q['median']:.4g}, 5-95 % [{q['p05']:.4g}, {q['p95']:.4g}]")
         if self.tc_crit is not None:
@@ -394,8 +495,16 @@ class UncertaintyResult:
             "spec": self.spec.to_json_dict(),
             "nominal_degree_of_stability": self.nominal_degree,
             "samples": int(self.degree.size),
+            "valid_samples": self.valid,
+            "failed_samples": {
+                "count": self.failed,
+                "reasons": self.failure_reasons(),
+                "note": ("left out of the statistics: " + self.failure_sentence())
+                if self.failed
+                else "every sample is valid",
+            },
             "unstable": int(self.unstable),
-            "probability_of_instability": self.probability,
+            "probability_of_instability": self.probability if self.valid else None,
             "wilson_95": list(self.wilson),
             "clopper_pearson_95": list(self.clopper_pearson),
             "degree_of_stability": {**quantiles(self.degree), "histogram": histogram(self.degree)},
@@ -412,7 +521,9 @@ class UncertaintyResult:
         if self.tc_crit is not None:
             t = self.tc_crit
             fin = t[np.isfinite(t)]
-            out["critical_tc"] = {"samples": int(t.size), "none_in_range": int(t.size - fin.size),
+            bad = 0 if self.failures is None else int(np.sum(self.failures[: t.size] != 0))
+            out["critical_tc"] = {"samples": int(t.size), "failed_samples": bad,
+                                  "none_in_range": int(t.size - fin.size - bad),
                                   "nominal_tc": self.tc0, **quantiles(fin), "histogram": histogram(fin, 40),
                                   "below_nominal": float(np.mean(fin < self.tc0)) if fin.size else None}  # fmt: skip
         return out
@@ -438,14 +549,21 @@ def run_uncertainty(
     ex = executor if executor is not None else _inline()
     base_json = json.dumps(base.source, sort_keys=True)
     _nominal(base, spec.parameters)  # check every parameter exists before any work
+    # The nominal scenario must evaluate (its failure is the input's fault: ParameterError, exit 2);
+    # a sample that fails is counted and left out (FAILURE_REASONS).
+    nominal_degree = float(AnalyticModel(base).degree({}))
     t0 = time.perf_counter()
     tasks = [(base_json, spec, i, e - s) for i, (s, e) in enumerate(_chunks(spec.samples))]
-    D = np.concatenate(ex.map(_degree_task, tasks, desc="samples"))
-    k = int(np.sum(D > 0.0))
+    parts = ex.map(_degree_task, tasks, desc="samples")
+    D = np.concatenate([p[0] for p in parts])
+    codes = np.concatenate([p[1] for p in parts])
+    n_valid = int(np.sum(codes == 0))
+    k = int(np.sum(D[codes == 0] > 0.0))
     tc0 = base.controller.time_constant
-    res = UncertaintyResult(base.name, spec, float(AnalyticModel(base).degree({})), D, k, wilson_interval(k, D.size),
-                            clopper_pearson(k, D.size), None, tc0, None, None,
-                            {"samples": time.perf_counter() - t0}, getattr(ex, "description", "executor"))  # fmt: skip
+    res = UncertaintyResult(base.name, spec, nominal_degree, D, k, wilson_interval(k, n_valid),
+                            clopper_pearson(k, n_valid) if n_valid else (0.0, 1.0), None, tc0, None, None,
+                            {"samples": time.perf_counter() - t0}, getattr(ex, "description", "executor"),
+                            failures=codes)  # fmt: skip
     stages = ["samples"]
     res.stages = stages
 
@@ -466,8 +584,16 @@ def run_uncertainty(
     if sobol_n:
         t1 = time.perf_counter()
         problem = _sobol_problem(base, spec)
-        res.sobol = sobol_indices(problem, _SobolEvaluator(base_json, tuple(problem["names"]), spec.gains), sobol_n,
-                                  spec.seed, ex, outputs=SOBOL_OUTPUTS)  # fmt: skip
+        try:
+            res.sobol = sobol_indices(problem, _SobolEvaluator(base_json, tuple(problem["names"]), spec.gains),
+                                      sobol_n, spec.seed, ex, outputs=SOBOL_OUTPUTS)  # fmt: skip
+        except ValueError as exc:  # every Saltelli block failed
+            res.notes.append(f"no Sobol indices: {exc}")
+        dropped = res.sobol["degree"]["blocks_dropped"] if res.sobol else 0
+        if dropped:
+            res.notes.append(f"Sobol indices: {dropped} of {sobol_n} Saltelli blocks (d + 2 = "
+                             f"{problem['num_vars'] + 2} evaluations each) held a failed sample and were "
+                             f"dropped whole; the indices are over the remaining {sobol_n - dropped}")  # fmt: skip
         if spec.covariance is not None:
             res.notes.append("Sobol indices assume independent inputs: the covariance's correlations are left out")
         done("sobol", t1)
