@@ -220,10 +220,28 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
             raise
         print_error(f"linearisation failed: {exc} (nothing simulated; wrote {out_dir / 'scenario.json'})")
         return EXIT_STOPPED
-    _write(lambda: write_linear_json(report, out_dir / "linear.json"), out_dir)
+    args.clarke = _clarke_probability(scenario)
+    extra = {"clarke_scatter": args.clarke.to_json_dict()} if args.clarke is not None else None
+    _write(lambda: write_linear_json(report, out_dir / "linear.json", extra), out_dir)
     print(report.format())
+    if args.clarke is not None:
+        from towfmu.report.trust import clarke_sentence
+
+        print(clarke_sentence(args.clarke))
     args.stability = report
     return None
+
+
+def _clarke_probability(scenario: Scenario) -> Any:
+    """P(unstable) under Clarke's scatter when a ship comes from Clarke (None otherwise, or if it
+    cannot be computed: the reason on stderr, the run goes on)."""
+    from towfmu.studies.clarke_trust import clarke_probability
+
+    try:
+        return clarke_probability(scenario)
+    except (TowfmuError, ValueError, ArithmeticError) as exc:
+        print_error(f"no probability under Clarke's scatter: {exc}")
+        return None
 
 
 def _system_options(args: argparse.Namespace) -> dict[str, Any]:
@@ -255,7 +273,7 @@ def _write_report(scenario: Scenario, args: argparse.Namespace, out_dir: Path, r
         from towfmu.report.html import write_report
 
         return write_report(out_dir / "report.html", scenario, stability=getattr(args, "stability", None),
-                            result=result, run_text=run_text)  # fmt: skip
+                            result=result, run_text=run_text, clarke=getattr(args, "clarke", None))  # fmt: skip
     except ImportError as exc:
         print_error(f"--report needs Jinja2 (pip install towfmu[report]): {exc}")
     except OSError as exc:

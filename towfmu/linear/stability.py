@@ -7,9 +7,10 @@ This is what ``python -m towfmu.run --linearize`` prints and writes.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Optional
+from typing import Any, Optional
 
 import numpy as np
 
@@ -185,7 +186,9 @@ def stability_report(
     )
 
 
-def write_linear_json(report: StabilityReport, path: Path) -> Path:
+def write_linear_json(report: StabilityReport, path: Path, extra: Optional[Mapping[str, Any]] = None) -> Path:
+    """DIR/linear.json: the report's fields, and ``extra`` (more top-level fields) if given."""
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report.to_json_dict(), indent=2) + "\n", encoding="utf-8")
+    data = report.to_json_dict() | dict(extra or {})
+    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
     return path

@@ -151,23 +151,30 @@ MARINER = PublishedShip(
 )
 
 _KVLCC2_DL = 20.8 / 320.0  # d/L: MMG coefficients are on rho/2 L d (forces) and rho/2 L^2 d (moments)
+_KVLCC2_MX = 0.022  # m'x, the surge added mass on rho/2 L^2 d
 #: KVLCC2 (SIMMAN), the MMG standard method's captive-model hull derivatives (Yasukawa and Yoshimura 2015,
 #: J. Mar. Sci. Technol. 20, 37-52, Table 2), full scale L = 320 m, B = 58 m, d = 20.8 m, Cb = 0.810.
 #: The MMG coefficients are nondimensional on rho/2 L d U (..) and are multiplied by d/L here to give the
 #: SNAME prime values; the added masses m'y, J'z give Yvdot = -m'y d/L, Nrdot = -J'z d/L; k = 0.25 L.
+#: The MMG sway equation carries (m + m_x) u r on its left, (m + m_y) v' + (m + m_x) u r = Y_H + ...,
+#: so its Y'_R = 0.083 leaves out the added-mass part -m_x u r of the fluid's force; the thesis (and
+#: Clarke's regressions of measured hydrodynamic forces) write only m u r separately, so their Yr is
+#: Y'_R - m'_x = 0.061 (on L d), times d/L. N'_v, N'_R need no such change (no added-mass term on the
+#: left of the MMG yaw equation).
 KVLCC2 = PublishedShip(
     name="KVLCC2",
     particulars=Particulars(320.0, 58.0, 20.8, 0.810, 0.25 * 320.0),
     derivatives={
         "Yv": -0.315 * _KVLCC2_DL,
-        "Yr": 0.083 * _KVLCC2_DL,
+        "Yr": (0.083 - _KVLCC2_MX) * _KVLCC2_DL,
         "Nv": -0.137 * _KVLCC2_DL,
         "Nr": -0.049 * _KVLCC2_DL,
         "Yvdot": -0.223 * _KVLCC2_DL,
         "Nrdot": -0.011 * _KVLCC2_DL,
     },
     source="Yasukawa and Yoshimura (2015), MMG standard method, Table 2 (KVLCC2 captive model tests)",
-    note="MMG coefficients (on L d) times d/L; origin amidships in the source",
+    note="MMG coefficients (on L d) times d/L, Yr = Y'_R - m'_x (the MMG's (m + m_x) u r moved to the "
+    "hydrodynamic side); origin amidships in the source",
 )
 
 _ESSO_L, _ESSO_T = 325.0, 21.73

@@ -14,6 +14,7 @@ from typing import Any, Optional, Union
 
 from towfmu.nonlinear.margins import format_change
 from towfmu.report import figures
+from towfmu.report.trust import clarke_sentence
 
 __all__ = ["render_report", "write_report"]
 
@@ -105,6 +106,7 @@ def render_report(
     result: Any = None,
     run_text: str = "",
     uncertainty: Any = None,
+    clarke: Any = None,
 ) -> str:
     """The HTML text of the report.
 
@@ -112,7 +114,9 @@ def render_report(
     :class:`~towfmu.linear.stability.StabilityReport` (its margins and sensitivities are used when
     ``margins``/``sens`` are not given); margins / sens: computed from the closed form if still
     missing; result: a simulation result (time series plot); run_text: the run's summary lines;
-    uncertainty: an :class:`~towfmu.studies.uncertainty.UncertaintyResult`.
+    uncertainty: an :class:`~towfmu.studies.uncertainty.UncertaintyResult`; clarke: the probability of
+    instability under Clarke's scatter (:func:`towfmu.studies.clarke_trust.clarke_probability`,
+    computed here if not given; None for a scenario without a ship from Clarke).
     """
     from jinja2 import Environment, PackageLoader, select_autoescape
 
@@ -136,6 +140,10 @@ def render_report(
         from towfmu.linear.stability import analytic_jacobian
 
         analysis = eigen_analysis(analytic_jacobian(scenario))
+    if clarke is None:
+        from towfmu.studies.clarke_trust import clarke_probability
+
+        clarke = clarke_probability(scenario)
     figs = []
     if result is not None and len(getattr(result, "time", [])) > 1:
         figs.append({"src": figures.timeseries_figure(result, scenario.name), "caption": "Time run"})
@@ -172,6 +180,7 @@ def render_report(
         "figures": figs,
         "run_lines": run_text,
         "uncertainty": _uncertainty_context(uncertainty) if uncertainty is not None else None,
+        "clarke": clarke_sentence(clarke) if clarke is not None else "",
     }
     return env.get_template("report.html.j2").render(**ctx)
 
