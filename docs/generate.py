@@ -616,7 +616,7 @@ def saturated_cycle() -> str:
 
 
 def _command(args: list[str], cwd: Optional[Path] = None) -> str:
-    """What ``python -m towfmu.<...> args`` prints (stdout then stderr), run from the repository root."""
+    """What ``python -m <args>`` prints (stdout then stderr), run from the repository root."""
     import os
     import subprocess
 
@@ -673,8 +673,8 @@ def _degree_at(tc: float, gain_factor: float = 1.0, scenario: str = "unstable") 
 
 @generator
 def rudder_example() -> str:
-    """``python -m towfmu.rudder`` on Appendix F's assumed turning test."""
-    args = ["towfmu.rudder", "--ship", "SLICE", "--radius", "3", "--rudder-angle-deg", "15", "--ratio", "-0.5"]
+    """``python -m towfmu rudder`` on Appendix F's assumed turning test."""
+    args = ["towfmu", "rudder", "--ship", "SLICE", "--radius", "3", "--rudder-angle-deg", "15", "--ratio", "-0.5"]
     return "```\n$ python -m " + " ".join(args) + "\n" + _command(args) + "```\n"
 
 
@@ -697,8 +697,8 @@ def study_error_examples() -> str:
         for command, spec in bad.items():
             path = Path(tmp) / "bad.json"
             path.write_text(json.dumps(spec), encoding="utf-8")
-            lines.append(f"$ python -m towfmu.{command} bad.json    # {json.dumps(spec)}")
-            lines.append(_command([f"towfmu.{command}", str(path)]).replace(str(path), "bad.json").rstrip("\n"))
+            lines.append(f"$ python -m towfmu {command} bad.json    # {json.dumps(spec)}")
+            lines.append(_command(["towfmu", command, str(path)]).replace(str(path), "bad.json").rstrip("\n"))
     return "```\n" + "\n".join(lines) + "\n```\n"
 
 

@@ -208,7 +208,7 @@ def result3(out: Path, samples: int, fresh: int, nominal_gains: dict) -> dict:
 
 
 def run_region(controller: dict, lengths: np.ndarray, tensions: np.ndarray, out: Path) -> dict:
-    """``towfmu region`` (python -m towfmu.region) over (length, tension) with the designed controller
+    """``towfmu region`` (python -m towfmu region) over (length, tension) with the designed controller
     block pasted into the base as it is; returns its verdicts and its degree map."""
     from towfmu.cli.region import main as region_main
 

@@ -100,7 +100,7 @@ def test_fmpy_on_the_pair_fmu_is_towfmus_jacobi_bit_for_bit(pairs, fmu_dir, psi1
 def test_export_pair_command_line(fmu_dir, tmp_path):
     out = tmp_path / "stable_pair.fmu"
     scenario = ROOT / "scenarios" / "stable.json"
-    cmd = [sys.executable, "-m", "towfmu.export_pair", str(scenario), "--out", str(out), "--fmu-dir", str(fmu_dir)]
+    cmd = [sys.executable, "-m", "towfmu", "export-pair", str(scenario), "--out", str(out), "--fmu-dir", str(fmu_dir)]
     done = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith(f"wrote {out}") and "outputs y1, y2, psi1, psi2" in done.stdout

@@ -75,7 +75,7 @@ def eigenvalues_per_second(scenario) -> np.ndarray:
 
 
 def test_clarke_command_json() -> None:
-    cmd = [sys.executable, "-m", "towfmu.ship", "clarke", "--length", "60", "--beam", "12", "--draught", "3.5",
+    cmd = [sys.executable, "-m", "towfmu", "ship", "clarke", "--length", "60", "--beam", "12", "--draught", "3.5",
            "--block-coefficient", "0.6", "--gyration-radius", "15", "--json"]  # fmt: skip
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, check=True)
     got = json.loads(out.stdout)
@@ -106,7 +106,7 @@ def test_clarke_in_the_api() -> None:
 
 
 def test_clarke_warns_outside_range_without_refusing() -> None:
-    cmd = [sys.executable, "-m", "towfmu.ship", "clarke", "--length", "60", "--beam", "12", "--draught", "1",
+    cmd = [sys.executable, "-m", "towfmu", "ship", "clarke", "--length", "60", "--beam", "12", "--draught", "1",
            "--block-coefficient", "0.6"]  # fmt: skip
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0 and "warning: B/T = 12" in out.stderr and "Yv" in out.stdout

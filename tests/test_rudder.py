@@ -96,7 +96,8 @@ def test_cli_as_a_module():
     cmd = [
         sys.executable,
         "-m",
-        "towfmu.rudder",
+        "towfmu",
+        "rudder",
         "--ship",
         "SLICE",
         "--radius",

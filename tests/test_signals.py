@@ -196,7 +196,7 @@ def test_signal_during_a_sweep_keeps_the_partial_table(fmu_dir, tmp_path, sig, w
     out, tmp = tmp_path / "out", tmp_path / "tmp"
     tmp.mkdir()
     spec = ROOT / "scenarios" / "studies" / "appendix_i.json"
-    cmd = [sys.executable, "-m", "towfmu.sweep", str(spec), "--method", "cosim", "--workers", workers,
+    cmd = [sys.executable, "-m", "towfmu", "sweep", str(spec), "--method", "cosim", "--workers", workers,
            "--fmu-dir", str(fmu_dir), "--out", str(out), "--quiet"]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=_env(tmp))
     # The whole sweep takes about 4.5 CPU seconds: signal it after 2.5 (wall time depends on the load).

@@ -176,12 +176,12 @@ def test_build_fmus_writes_the_bundled_packages(tmp_path):
 def test_export_ssp_command_line(fmu_dir, tmp_path):
     out = tmp_path / "sub" / "u.ssp"
     scenario = ROOT / "scenarios" / "unstable.json"
-    cmd = [sys.executable, "-m", "towfmu.export_ssp", str(scenario), "--out", str(out), "--fmu-dir", str(fmu_dir)]
+    cmd = [sys.executable, "-m", "towfmu", "export-ssp", str(scenario), "--out", str(out), "--fmu-dir", str(fmu_dir)]
     done = subprocess.run(cmd, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert f"wrote {out}" in done.stdout and "stop time 200" in done.stdout
     assert out.read_bytes() == scenario_ssp_bytes(load_scenario(scenario), fmu_dir)
     missing = subprocess.run(
-        [sys.executable, "-m", "towfmu.export_ssp", str(tmp_path / "nope.json")], capture_output=True, text=True
+        [sys.executable, "-m", "towfmu", "export-ssp", str(tmp_path / "nope.json")], capture_output=True, text=True
     )
     assert missing.returncode == 2 and missing.stderr.startswith("error: ")  # bad input, as for run

@@ -137,7 +137,7 @@ REGION_CASES = [
     ("family.length", [1.0], "family.length", "length is already given in x"),
     ("y", {"parameter": "length", "values": [1.0, 2.0]}, "y", "length is already given in x"),
     ("vary", {"parameter": "tc", "values": [1.0]}, "vary", "unknown key"),
-    ("study", "sweep", "study", "python -m towfmu.sweep"),
+    ("study", "sweep", "study", "towfmu sweep"),
     ("fixed", {"leading.Yvdot": 0.018078, "leading.Yrdot": 0.0}, "base.ships.leading", "singular"),
 ]
 
@@ -167,7 +167,7 @@ def test_bad_region_specs_exit_2_with_one_line(tmp_path, capsys, path, value, fi
         (["--tension", "0.01", "--length", "1", "--xp2", "1.5"], "--xp2", "must be <= 1"),
         (["--tension", "0.01", "--length", "1", "--base", "nope.json"], "--base", "no such file"),
         ([str(STUDIES / "appendix_l.json"), "--tension", "0.01"], "--tension", "not both"),
-        ([str(STUDIES / "appendix_i.json")], "study", "python -m towfmu.sweep"),
+        ([str(STUDIES / "appendix_i.json")], "study", "towfmu sweep"),
         (["--tension", "0.01", "--length", "1", "--workers", "0"], "argument --workers", "must be >= 1"),
         (["--tension", "0.01", "--length", "1", "--method", "fmi"], "argument --method", "invalid choice"),
     ],
@@ -250,7 +250,9 @@ def test_base_scenario_file_and_embedded_base(tmp_path):
 def test_python_m_wrappers(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps(_set(sweep_spec(), "vary.parameter", "lenght")))
-    p = subprocess.run([sys.executable, "-m", "towfmu.sweep", str(bad)], capture_output=True, text=True, cwd=tmp_path)
+    p = subprocess.run(
+        [sys.executable, "-m", "towfmu", "sweep", str(bad)], capture_output=True, text=True, cwd=tmp_path
+    )
     assert p.returncode == 2 and p.stderr.startswith("error: vary.parameter: unknown parameter 'lenght'")
-    p = subprocess.run([sys.executable, "-m", "towfmu.region", "--help"], capture_output=True, text=True)
+    p = subprocess.run([sys.executable, "-m", "towfmu", "region", "--help"], capture_output=True, text=True)
     assert p.returncode == 0 and "--tc-range" in p.stdout

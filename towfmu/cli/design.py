@@ -1,7 +1,7 @@
 """Command line: design the leading ship's autopilot gains for the tow over an envelope (issue 13).
 
     towfmu design SPEC.json [--out DIR] [--grid N] [--starts N] [--no-plot] [--quiet]
-    python -m towfmu.design ...   (the same)
+    python -m towfmu design ...   (the same)
 
 SPEC.json: see :mod:`towfmu.studies.design_spec`. Writes DIR/design.json (its ``controller`` block
 goes into a scenario as it is), DIR/margin_map.csv, DIR/margin_map.png, DIR/rudder.png.
@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Entry point of ``towfmu design`` / ``python -m towfmu.design``."""
+    """Entry point of ``towfmu design`` / ``python -m towfmu design``."""
     return run_command(build_parser(), argv, run)
 
 

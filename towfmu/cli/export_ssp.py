@@ -1,6 +1,6 @@
 """Write a scenario as an SSP 1.0 package (.ssp) for other FMI/SSP tools.
 
-    python -m towfmu.export_ssp SCENARIO [--out FILE.ssp] [--fmu-dir DIR]
+    python -m towfmu export-ssp SCENARIO [--out FILE.ssp] [--fmu-dir DIR]
 
 SCENARIO is a scenario JSON file (e.g. scenarios/unstable.json). The package
 holds the four FMUs (from --fmu-dir, default the built fmus/), their
@@ -28,9 +28,9 @@ from towfmu.fmu.catalog import default_fmu_dir
 def build_parser() -> CommandParser:
     """The argument parser of ``towfmu export-ssp``."""
     parser = CommandParser(
-        prog="python -m towfmu.export_ssp",
+        prog="towfmu export-ssp",
         description=__doc__,
-        examples=["python -m towfmu.export_ssp scenarios/unstable.json --out unstable.ssp"],
+        examples=["python -m towfmu export-ssp scenarios/unstable.json --out unstable.ssp"],
     )
     parser.add_argument("scenario", metavar="SCENARIO", help="scenario JSON file (e.g. scenarios/unstable.json)")
     parser.add_argument("--out", type=Path, default=None, help="the .ssp to write (default: ./<scenario name>.ssp)")

@@ -1,4 +1,4 @@
-"""``python -m towfmu.limit_cycle SCENARIO [--tc A:B:N] ...``: how the towing pair loses stability.
+"""``python -m towfmu limit-cycle SCENARIO [--tc A:B:N] ...``: how the towing pair loses stability.
 
 Without ``--tc``: co-simulate the scenario (its own TC, T, l, xp and initial state) long enough to
 classify its motion (decays, limit cycle, grows, diverges; :func:`towfmu.nonlinear.limit_cycle`)
@@ -20,8 +20,8 @@ Bad input is one line ``error: <field>: <reason>`` on stderr and exit status 2; 
 
 Examples::
 
-    python -m towfmu.limit_cycle scenarios/unstable.json
-    python -m towfmu.limit_cycle scenarios/unstable.json --tc 1.0:1.2:9 --workers 2
+    python -m towfmu limit-cycle scenarios/unstable.json
+    python -m towfmu limit-cycle scenarios/unstable.json --tc 1.0:1.2:9 --workers 2
 """
 
 from __future__ import annotations
@@ -51,7 +51,7 @@ from towfmu.scenario import STATE_NAMES, Controller, Scenario, load_scenario
 
 __all__ = ["main", "parse_tc"]
 
-PROG = "python -m towfmu.limit_cycle"
+PROG = "towfmu limit-cycle"
 #: Largest number of TC values of one diagram.
 MAX_TC_VALUES = 200
 #: Default cap of a run [time units].

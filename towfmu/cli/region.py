@@ -27,7 +27,7 @@ PROG = "towfmu region"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``python -m towfmu.region``."""
+    """The argument parser of ``python -m towfmu region``."""
     p = StudyArgumentParser(
         prog=PROG,
         description=(
@@ -105,7 +105,7 @@ def _scripted_spec(args: argparse.Namespace) -> RegionSpec:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Entry point of ``python -m towfmu.region``; returns the exit status."""
+    """Entry point of ``python -m towfmu region``; returns the exit status."""
     from towfmu.cli.study_options import run_cli
 
     return run_cli(build_parser(), argv, _run)

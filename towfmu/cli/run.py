@@ -79,7 +79,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = CommandParser(
         prog=PROG,
         description=(
-            "Co-simulate two ships in close-proximity towing (SLICE towing Kaimalino) as four FMUs, "
+            "Co-simulate two ships in close-proximity towing as four FMUs (the scenario's ships), "
             "then write DIR/timeseries.csv (row by row as the run goes), the thesis' plots (PNG) and "
             "DIR/scenario.json, and print a summary. A run that stops (exit 1) or is interrupted "
             "(130, 143) keeps every result up to the time it reached."
@@ -119,7 +119,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "--fmu-dir", metavar="DIR", type=Path, default=None,
         help="directory holding the built FMUs (default: $TOWFMU_FMU_DIR, else the checkout's fmus/, else the "
-        f"user's cache folder; here {default_fmu_dir()}); build them with {build_command()}",
+        f"user's cache folder; here {default_fmu_dir()}); build them with towfmu build (an installed copy) "
+        "or python build_fmus.py (a checkout)",
     )  # fmt: skip
     p.add_argument(
         "--linearize", metavar="HOW", choices=LINEARIZE_CHOICES, default="both",

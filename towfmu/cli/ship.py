@@ -40,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
         "A ship's hydrodynamic coefficients from its main particulars.",
         examples=[
             "towfmu ship clarke --length 60 --beam 12 --draught 3.5 --block-coefficient 0.6 --gyration-radius 15",
-            "python -m towfmu.ship clarke --length 160.93 --beam 23.17 --draught 7.47 --block-coefficient 0.6 --json",
+            "python -m towfmu ship clarke --length 160.93 --beam 23.17 --draught 7.47 --block-coefficient 0.6 --json",
         ],
     )
     sub = p.add_subparsers(dest="method", metavar="METHOD", required=True)

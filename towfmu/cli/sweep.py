@@ -20,7 +20,7 @@ PROG = "towfmu sweep"
 
 
 def build_parser() -> argparse.ArgumentParser:
-    """The argument parser of ``python -m towfmu.sweep``."""
+    """The argument parser of ``python -m towfmu sweep``."""
     p = StudyArgumentParser(
         prog=PROG,
         description=(
@@ -59,7 +59,7 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
-    """Entry point of ``python -m towfmu.sweep``; returns the exit status."""
+    """Entry point of ``python -m towfmu sweep``; returns the exit status."""
     return run_cli(build_parser(), argv, _run)
 
 

@@ -18,8 +18,8 @@ Ndelta = -0.0051 (ratio -0.5), the values of Appendices G-M.
 
 Command line::
 
-    python -m towfmu.rudder --ship SLICE --radius 3 --rudder-angle-deg 15 [--ratio -0.5]
-    python -m towfmu.rudder --coefficients '{"m": 0.018, "Yv": -0.08, ...}' --radius 3 ...
+    python -m towfmu rudder --ship SLICE --radius 3 --rudder-angle-deg 15 [--ratio -0.5]
+    python -m towfmu rudder --coefficients '{"m": 0.018, "Yv": -0.08, ...}' --radius 3 ...
 
 ``--coefficients`` (a JSON object) overrides the named ship's coefficients or, without
 ``--ship``, gives them all (m, Yv, Yr, Nv, Nr; u defaults to 1). Bad input prints one line

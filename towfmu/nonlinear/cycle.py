@@ -64,7 +64,7 @@ class LimitCycleResult:
     result: Optional[SimulationResult] = field(default=None, repr=False)
 
     def describe(self) -> str:
-        """The report of ``python -m towfmu.limit_cycle SCENARIO``."""
+        """The report of ``python -m towfmu limit-cycle SCENARIO``."""
         v = self.verdict
         runs = " -> ".join(f"{s:g}" for s in self.segments)
         lines = [

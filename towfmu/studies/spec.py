@@ -1,6 +1,6 @@
 """Study specs: JSON files that say what to sweep or which stability region to map, validated first.
 
-A **sweep** (``python -m towfmu.sweep``)::
+A **sweep** (``python -m towfmu sweep``)::
 
     {"study": "sweep", "name": "appendix_i", "description": "...",
      "base": "../stable.json",                       # or an embedded scenario-like object, or omitted
@@ -10,7 +10,7 @@ A **sweep** (``python -m towfmu.sweep``)::
      "method": "analytic",                           # or "cosim"
      "extraction": "derivatives"}                    # cosim only: or "step-map"
 
-A **region** (``python -m towfmu.region``)::
+A **region** (``python -m towfmu region``)::
 
     {"study": "region", "name": "appendix_l",
      "fixed": {"xp1": 0.5, "xp2": 0.5},
@@ -438,7 +438,7 @@ def parse_spec(data: Any, origin: str = "<dict>", kind: Optional[str] = None,
     if study not in ("sweep", "region"):
         raise ScenarioError("study", f"expected 'sweep' or 'region', got {study!r}")
     if kind is not None and study != kind:
-        raise ScenarioError("study", f"this is a {study} spec; run it with python -m towfmu.{study}")
+        raise ScenarioError("study", f"this is a {study} spec; run it with towfmu {study}")
     obj = _check_object(data, "", _SWEEP_KEYS if study == "sweep" else _REGION_KEYS)
 
     if "name" in obj:

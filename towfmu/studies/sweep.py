@@ -1,6 +1,6 @@
 """Sweeps: the degree of stability against one parameter, one curve per series combination.
 
-    python -m towfmu.sweep SPEC.json [--out DIR] [--method analytic|cosim] [--workers N] [--dask ADDRESS]
+    python -m towfmu sweep SPEC.json [--out DIR] [--method analytic|cosim] [--workers N] [--dask ADDRESS]
 
 Writes ``DIR/sweep.csv`` (one row per point: the series parameters, the varied one,
 ``degree_of_stability`` [per nondimensional time], ``critical_frequency`` (|Im| of the critical
@@ -30,7 +30,7 @@ __all__ = ["CHUNK_POINTS", "SweepResult", "run_sweep", "sweep_task"]
 
 #: Points per task: analytic (batched) and cosim (one linearisation each).
 CHUNK_POINTS = {"analytic": 20000, "cosim": 4}
-PROG = "python -m towfmu.sweep"
+PROG = "towfmu sweep"
 
 
 def sweep_task(model_spec: ModelSpec, names: tuple[str, ...], values: NDArray) -> tuple[NDArray, NDArray]:
