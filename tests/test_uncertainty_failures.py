@@ -15,7 +15,7 @@ from towfmu.errors import ParameterError, ScenarioError
 from towfmu.linear.closed_form import coupled_matrix
 from towfmu.scenario import parse_scenario
 from towfmu.scenario.schema import scenario_to_dict
-from towfmu.studies.parameters import apply_to_scenario, closed_form_inputs
+from towfmu.studies.parameters import apply_to_scenario, closed_form_inputs, model_values
 from towfmu.studies.uncertainty import (
     FAILURE_REASONS,
     draw_samples,
@@ -132,3 +132,24 @@ def test_cli_survives_failed_samples_and_a_bad_nominal_exits_2(tug, tmp_path: Pa
     assert main([str(bad_path), *args, "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "uncontrollable from the rudder" in err and err.count("\n") == 1
+
+
+def test_nominal_gains_evaluate_every_sample(tug) -> None:
+    """gains "nominal": the autopilot designed on the scenario's coefficients flies every sample, so a
+    sample uncontrollable from its rudder still has a closed loop (none is left out)."""
+    spec = load_uncertainty_spec({}, spread=0.2, samples=300, seed=7, gains="nominal")
+    res = run_uncertainty(tug, spec, tc_samples=0, sobol_n=None)
+    assert res.failed == 0 and res.valid == 300
+    K = pole_placement_gains(tug.leading, tug.controller.time_constant)
+    X = draw_samples(tug, spec)
+    retuned = failure_codes(tug, {n: X[:, j] for j, n in enumerate(spec.parameters)})
+    assert np.any(retuned == 2)  # some of these samples could not be retuned
+    for i in np.nonzero(retuned == 2)[0][:3]:
+        values = dict(zip(spec.parameters, X[i], strict=True))
+        lead, trail = dict(tug.leading.coefficients()), dict(tug.trailing.coefficients())
+        for name, v in model_values(tug, values).items():
+            role, coef = name.split(".")
+            (lead if role == "leading" else trail)[coef] = float(v)
+        tow = tug.towline
+        M = coupled_matrix(lead, trail, tow.tension, tow.length, tow.attachment_leading, tow.attachment_trailing, K)
+        assert res.degree[i] == pytest.approx(np.linalg.eigvals(M).real.max(), rel=1e-9)

@@ -31,6 +31,7 @@ re-exported here.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import time
@@ -123,15 +124,21 @@ class SampleModel:
     def __init__(self, base: Scenario, gains: str = "retune") -> None:
         self.base = base
         self.gains = gains
+        # "nominal": the samples' matrices take the base's gains, so no placement on a sample's own
+        # coefficients (which may be uncontrollable) is attempted: a base with fixed (placeholder) gains.
+        self._fixed = dataclasses.replace(base, controller=dataclasses.replace(
+            base.controller, time_constant=None, gains=(0.0, 0.0, 0.0, 0.0)))  # fmt: skip
 
     def matrices(self, values: Mapping[str, Any]) -> NDArray[np.float64]:
         """(..., 8, 8) in the thesis' state order."""
         from towfmu.studies.parameters import closed_form_inputs
 
-        inputs = closed_form_inputs(self.base, values)
         tc = values.get("tc", self.base.controller.time_constant)
         if self.gains == "nominal" and tc is not None:
+            inputs = closed_form_inputs(self._fixed, {k: v for k, v in values.items() if k != "tc"})
             inputs["gains"] = pole_placement_gains(self.base.leading, tc)
+        else:
+            inputs = closed_form_inputs(self.base, values)
         return coupled_matrix(**inputs)
 
     def degree(self, values: Mapping[str, Any]) -> NDArray[np.float64]:
