@@ -54,3 +54,48 @@ def test_every_command_help_shows_examples_and_exit_codes(command: str) -> None:
                        cwd=ROOT, timeout=120)  # fmt: skip
     assert p.returncode == 0, p.stderr
     assert "examples:" in p.stdout and "exit codes:" in p.stdout and "130" in p.stdout
+
+
+def _scenario_imports() -> dict[str, set[str]]:
+    """towfmu.scenario's modules -> the scenario modules each imports, at module or function level
+    (``if TYPE_CHECKING:`` blocks left out: annotations only)."""
+    import ast
+
+    pkg = ROOT / "towfmu" / "scenario"
+    mods = {p.stem for p in pkg.glob("*.py") if p.stem != "__init__"}
+    graph: dict[str, set[str]] = {}
+    for m in mods:
+        tree = ast.parse((pkg / f"{m}.py").read_text(encoding="utf-8"))
+        skip = {id(n) for node in ast.walk(tree) if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
+                for n in ast.walk(node)}  # fmt: skip
+        out: set[str] = set()
+        for node in ast.walk(tree):
+            if id(node) in skip:
+                continue
+            if isinstance(node, ast.ImportFrom) and node.module == "towfmu.scenario":
+                out |= {a.name for a in node.names if a.name in mods}
+            elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("towfmu.scenario."):
+                out.add(node.module.split(".")[2])
+            elif isinstance(node, ast.Import):
+                out |= {a.name.split(".")[2] for a in node.names if a.name.startswith("towfmu.scenario.")}
+        graph[m] = out - {m}
+    return graph
+
+
+def test_scenario_modules_import_each_other_one_way() -> None:
+    """No import cycle inside towfmu.scenario, not even through imports inside functions: schema (the
+    reader) imports dimensional (the SI reader), both build on sections, never the other way round."""
+    graph = _scenario_imports()
+    assert "schema" not in graph["dimensional"] and "dimensional" in graph["schema"]
+
+    def reach(start: str) -> set[str]:
+        seen, todo = set(), [start]
+        while todo:
+            for n in graph.get(todo.pop(), ()):
+                if n not in seen:
+                    seen.add(n)
+                    todo.append(n)
+        return seen
+
+    cycles = sorted(m for m in graph if m in reach(m))
+    assert not cycles, {m: sorted(graph[m]) for m in cycles}

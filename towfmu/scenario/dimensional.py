@@ -44,9 +44,11 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from towfmu.errors import ScenarioError
+from towfmu.names import GAIN_NAMES, STATE_NAMES
 from towfmu.physics.clarke import Particulars, clarke_coefficients, range_warnings
 from towfmu.physics.ships import HULL_COEFFICIENT_NAMES, RUDDER_COEFFICIENT_NAMES, ShipData
 from towfmu.physics.units import GAIN_UNITS, KNOT, SEA_WATER_DENSITY, STATE_UNITS, Scale, rescale_coefficients
+from towfmu.scenario import sections
 from towfmu.scenario.validation import check_object, join, number, type_name
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -122,15 +124,13 @@ def _ship(value: Any, path: str, role: str, notes: list[str]) -> tuple[ShipData,
     else:
         length = _positive(obj, "length", path)
         coefficient_length = _positive(obj, "coefficient_length", path, length)
-        from towfmu.scenario.schema import _parse_ship  # the nondimensional reader of coefficients
-
         cpath = join(path, "coefficients")
         raw = obj["coefficients"]
         if isinstance(raw, Mapping):
             for key in RUDDER_COEFFICIENT_NAMES:
                 if key in raw:
                     raise ScenarioError(join(cpath, key), f"give the rudder in {join(path, 'rudder')}")
-        base_ship = _parse_ship(raw, cpath, "trailing")
+        base_ship = sections.parse_ship(raw, cpath, "trailing")  # the nondimensional reader of coefficients
         coeffs = {k: getattr(base_ship, k) for k in HULL_COEFFICIENT_NAMES}
         entry = {"name": name, "length": length, "coefficient_length": coefficient_length, "coefficients": dict(coeffs)}
     rudder: dict[str, float] = {}
@@ -182,10 +182,9 @@ def _angle_or_deg(obj: Mapping[str, Any], key: str, path: str, deg_key: str) -> 
     return math.radians(x) if which == deg_key else x
 
 
-def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
-    """The Scenario of an SI scenario object (already checked for top-level keys)."""
-    from towfmu.scenario import schema
-
+def parse_si(obj: Mapping[str, Any], name: str, description: str) -> dict[str, Any]:
+    """The fields (keyword arguments) of the :class:`~towfmu.scenario.schema.Scenario` of an SI
+    scenario object (already checked for top-level keys)."""
     units = obj.get("units")
     if units != "SI":
         raise ScenarioError("units", f'must be "SI" (or absent for the thesis\' nondimensional form), got {units!r}')
@@ -205,7 +204,7 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
     trail_nd = ShipData(**rescale_coefficients(trail.coefficients(), c2, L1), name=trail.name)
     for role, ship in (("leading", lead_nd), ("trailing", trail_nd)):
         try:
-            schema._parse_ship(ship.coefficients() | {"name": ship.name}, f"ships.{role}", role)
+            sections.parse_ship(ship.coefficients() | {"name": ship.name}, f"ships.{role}", role)
         except ScenarioError as exc:
             raise ScenarioError(f"ships.{role}", exc.reason) from None
 
@@ -221,7 +220,7 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
                 join(tpath, key), f"must be in [0, {own:g}] m from amidships (the ship's length), got {x:g}"
             )
         attach[key] = x
-    towline = schema.Towline(
+    towline = sections.Towline(
         scale.from_si(tension, "N"),
         scale.from_si(length, "m"),
         scale.from_si(attach["attachment_leading"], "m"),
@@ -239,25 +238,25 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
     ctl_entry: dict[str, Any] = {"rudder_limit": limit}
     if "time_constant" in cobj:
         tc = _positive(cobj, "time_constant", cpath)
-        controller = schema.Controller(scale.from_si(tc, "s"), None, limit)
+        controller = sections.Controller(scale.from_si(tc, "s"), None, limit)
         ctl_entry["time_constant"] = tc
     else:
         gpath = join(cpath, "gains")
-        gobj = check_object(cobj["gains"], gpath, schema.GAIN_NAMES)
+        gobj = check_object(cobj["gains"], gpath, GAIN_NAMES)
         si = {}
-        for k in schema.GAIN_NAMES:
+        for k in GAIN_NAMES:
             if k not in gobj:
                 raise ScenarioError(join(gpath, k), "missing")
             si[k] = number(gobj[k], join(gpath, k))
-        k_nd = tuple(scale.from_si(si[k], GAIN_UNITS[k]) for k in schema.GAIN_NAMES)
-        controller = schema.Controller(None, k_nd, limit)  # type: ignore[arg-type]
+        k_nd = tuple(scale.from_si(si[k], GAIN_UNITS[k]) for k in GAIN_NAMES)
+        controller = sections.Controller(None, k_nd, limit)  # type: ignore[arg-type]
         ctl_entry["gains"] = si
 
     ipath = "initial"
-    keys = [*schema.STATE_NAMES, *(f"psi{i}_deg" for i in "12"), *(f"r{i}_deg_s" for i in "12")]
+    keys = [*STATE_NAMES, *(f"psi{i}_deg" for i in "12"), *(f"r{i}_deg_s" for i in "12")]
     iobj = check_object(obj.get("initial", {}), ipath, keys)
     initial_si: dict[str, float] = {}
-    for s in schema.STATE_NAMES:
+    for s in STATE_NAMES:
         if s.startswith("psi"):
             initial_si[s] = _angle_or_deg(iobj, s, ipath, f"{s}_deg")
         elif s.startswith("r"):
@@ -268,7 +267,7 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
     initial = {s: scale.from_si(v, STATE_UNITS[s[:-1]]) for s, v in initial_si.items()}
 
     simulation = _simulation(obj.get("simulation", {}), scale)
-    schema._check_towline_angle(initial, towline)
+    sections.check_towline_angle(initial, towline)
     source = {
         "name": name,
         "description": description,
@@ -281,7 +280,7 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
         "initial": initial_si,
         "simulation": dataclasses.asdict(simulation),
     }
-    return schema.Scenario(
+    return dict(
         name=name, description=description, leading=lead_nd, trailing=trail_nd, towline=towline,
         controller=controller, initial=initial, simulation=simulation, source=source,
         scale=scale, units="SI", ship_lengths=(L1, L2), notes=tuple(notes),
@@ -290,9 +289,7 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
 
 def _simulation(value: Any, scale: Scale):
     """The simulation block [s] with the defaults of :data:`DEFAULT_STEP` and :data:`DEFAULT_STOP` (in L/U)."""
-    from towfmu.scenario import schema
-
-    return schema.parse_simulation(value, default_step=scale.to_si(DEFAULT_STEP, "s"),
+    return sections.parse_simulation(value, default_step=scale.to_si(DEFAULT_STEP, "s"),
                                    default_stop=scale.to_si(DEFAULT_STOP, "s"))  # fmt: skip
 
 

@@ -56,23 +56,33 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from towfmu.control.gains import pole_placement_gains
 from towfmu.errors import ScenarioError
-from towfmu.names import GAIN_NAMES, MASTER_NAMES, STATE_NAMES
-from towfmu.physics.equations import hull_coefficients, towline_sin_gamma
+from towfmu.names import GAIN_NAMES, STATE_NAMES
 from towfmu.physics.ships import (
-    HULL_COEFFICIENT_NAMES,
-    RUDDER_COEFFICIENT_NAMES,
     SHIPS,
     ShipData,
 )
 from towfmu.physics.units import NONDIMENSIONAL, Scale, Units
 from towfmu.scenario.bundled import resolve_scenario_path
+from towfmu.scenario.dimensional import TOP_KEYS as SI_TOP_KEYS
+from towfmu.scenario.dimensional import parse_si, si_source
+from towfmu.scenario.sections import (
+    ATTACHMENT_RANGE,
+    MASTERS,
+    MAX_STEPS,
+    Controller,
+    Simulation,
+    Towline,
+    _get_number,
+    _positive,
+    check_towline_angle,
+    parse_ship,
+    parse_simulation,
+)
 from towfmu.scenario.validation import check_object as _check_object
 from towfmu.scenario.validation import join as _join
 from towfmu.scenario.validation import number as _number
 from towfmu.scenario.validation import parse_int as _parse_int
-from towfmu.scenario.validation import suggest as _suggest
 from towfmu.scenario.validation import type_name as _type_name
 
 __all__ = [
@@ -94,83 +104,10 @@ __all__ = [
     "scenario_to_dict",
 ]
 
-MASTERS = MASTER_NAMES
-#: Upper bound on the number of steps of a run (catches a mistyped step size).
-MAX_STEPS = 100_000_000
-#: Relative tolerance of "a whole number of steps".
-STEP_TOLERANCE = 1e-9
-#: Range of the towline attachment points [ship lengths from amidships].
-ATTACHMENT_RANGE = (0.0, 1.0)
-
-_REQUIRED_HULL = tuple(n for n in HULL_COEFFICIENT_NAMES if n != "u")
-_SHIP_KEYS = (*HULL_COEFFICIENT_NAMES, *RUDDER_COEFFICIENT_NAMES, "name", "base")
 _NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
 
 # --------------------------------------------------------------------------- dataclasses
-
-
-@dataclass(frozen=True)
-class Towline:
-    """The towline: constant ``tension`` T, straight ``length`` l [ship lengths],
-    attachment points [ship lengths from amidships] aft on the leading ship
-    (xp1) and forward on the trailing ship (xp2)."""
-
-    tension: float
-    length: float
-    attachment_leading: float = 0.5
-    attachment_trailing: float = 0.5
-
-
-@dataclass(frozen=True)
-class Controller:
-    """The leading ship's full-state feedback delta = -(k_psi psi1 + k_v v1 + k_r r1 + k_y y1).
-
-    Exactly one of ``time_constant`` (gains by pole placement, poles
-    b, b-0.05, b-0.10, b-0.15 with b = -1/TC) and ``gains`` (k_psi, k_v, k_r,
-    k_y) is set. ``rudder_limit`` is the rudder saturation [rad].
-    """
-
-    time_constant: float | None
-    gains: tuple[float, float, float, float] | None
-    rudder_limit: float = 0.4
-
-    def resolved_gains(self, leading: ShipData) -> tuple[float, float, float, float]:
-        """The gains (k_psi, k_v, k_r, k_y): as given, or by pole placement on ``leading``."""
-        if self.gains is not None:
-            return self.gains
-        if self.time_constant is None:
-            raise ScenarioError("controller", "neither time_constant nor gains is set")
-        k = pole_placement_gains(leading, self.time_constant)
-        k_psi, k_v, k_r, k_y = (float(x) for x in k)
-        return (k_psi, k_v, k_r, k_y)
-
-
-@dataclass(frozen=True)
-class Simulation:
-    """Time grid of a run: ``stop_time``, ``step_size`` (communication step) and
-    ``output_interval`` in the FMUs' time, seconds (for a nondimensional scenario,
-    L/U = 1 s: nondimensional time); ``master``: the algorithm."""
-
-    stop_time: float
-    step_size: float
-    output_interval: float
-    master: str = MASTERS[0]
-
-    @property
-    def n_steps(self) -> int:
-        """Number of communication steps from 0 to ``stop_time``."""
-        return round(self.stop_time / self.step_size)
-
-    @property
-    def output_every(self) -> int:
-        """Number of steps between two output rows."""
-        return round(self.output_interval / self.step_size)
-
-    @property
-    def n_outputs(self) -> int:
-        """Number of output rows of a complete run (t = 0 included)."""
-        return self.n_steps // self.output_every + 1
 
 
 @dataclass(frozen=True)
@@ -288,91 +225,7 @@ def loads_scenario_json(text: str, where: str = "<string>") -> Any:
         raise ScenarioError(where, "not valid JSON: nested too deeply") from None
 
 
-# --------------------------------------------------------------------------- helpers
-
-
-def _get_number(obj: Mapping[str, Any], key: str, path: str, default: float | None = None) -> float:
-    if key not in obj:
-        if default is None:
-            raise ScenarioError(_join(path, key), "missing")
-        return default
-    return _number(obj[key], _join(path, key))
-
-
-def _positive(x: float, path: str, what: str = "") -> float:
-    if x <= 0.0:
-        raise ScenarioError(path, f"must be > 0{what}, got {x:g}")
-    return x
-
-
-def _whole_multiple(x: float, unit: float) -> bool:
-    k = x / unit
-    return abs(k - round(k)) <= STEP_TOLERANCE * max(1.0, abs(k))
-
-
-# --------------------------------------------------------------------------- sections
-
-
-def _parse_ship(value: Any, path: str, role: str) -> ShipData:
-    if isinstance(value, str):
-        if value not in SHIPS:
-            raise ScenarioError(path, _unknown_ship(value))
-        ship = SHIPS[value]
-    elif isinstance(value, Mapping):
-        obj = _check_object(value, path, _SHIP_KEYS)
-        base: ShipData | None = None
-        if "base" in obj:
-            b = obj["base"]
-            if not isinstance(b, str):
-                raise ScenarioError(_join(path, "base"), f"expected a ship name, got {_type_name(b)}")
-            if b not in SHIPS:
-                raise ScenarioError(_join(path, "base"), _unknown_ship(b))
-            base = SHIPS[b]
-        coeffs: dict[str, Any] = {}
-        for key in (*HULL_COEFFICIENT_NAMES, *RUDDER_COEFFICIENT_NAMES):
-            if key in obj:
-                coeffs[key] = _number(obj[key], _join(path, key))
-            elif base is not None:
-                coeffs[key] = getattr(base, key)
-            elif key in _REQUIRED_HULL:
-                raise ScenarioError(_join(path, key), "missing")
-        if "name" in obj:
-            name = obj["name"]
-            if not isinstance(name, str) or not name.strip():
-                raise ScenarioError(_join(path, "name"), "expected a non-empty string")
-        elif base is not None:
-            changed = sorted(k for k in coeffs if coeffs[k] != getattr(base, k))
-            name = f"{base.name} ({', '.join(changed)} changed)" if changed else base.name
-        else:
-            name = "custom"
-        ship = ShipData(**coeffs, name=name)
-        for key in ("m", "Iz", "u"):
-            _positive(getattr(ship, key), _join(path, key))
-        if (ship.Ydelta is None) != (ship.Ndelta is None):
-            missing = "Ndelta" if ship.Ndelta is None else "Ydelta"
-            raise ScenarioError(_join(path, missing), "missing (Ydelta and Ndelta go together)")
-    else:
-        raise ScenarioError(path, f"expected a ship name or an object of coefficients, got {_type_name(value)}")
-    try:
-        hull_coefficients(
-            ship.m, ship.Iz, ship.Yv, ship.Yr, ship.Nv, ship.Nr,
-            ship.Yvdot, ship.Yrdot, ship.Nvdot, ship.Nrdot, ship.u,
-        )  # fmt: skip
-    except ValueError as exc:
-        raise ScenarioError(path, str(exc)) from None
-    if role == "leading" and not ship.has_rudder:
-        if isinstance(value, str) or "base" in value:
-            raise ScenarioError(
-                path, f"{ship.name} has no rudder coefficients; the leading ship needs Ydelta and Ndelta"
-            )
-        raise ScenarioError(_join(path, "Ydelta"), "missing (the leading ship carries the rudder)")
-    return ship
-
-
-def _unknown_ship(name: str) -> str:
-    close = _suggest(name, list(SHIPS), cutoff=0.5)
-    hint = f" (did you mean {close!r}?)" if close else ""
-    return f"unknown ship {name!r}{hint}; known ships: {', '.join(SHIPS)}"
+# --------------------------------------------------------------------------- sections (nondimensional)
 
 
 def _parse_towline(value: Any) -> Towline:
@@ -418,69 +271,6 @@ def _parse_initial(value: Any) -> dict[str, float]:
     return {k: _get_number(obj, k, "initial", default=0.0) for k in STATE_NAMES}
 
 
-#: Defaults of a nondimensional scenario's step size and stop time.
-DEFAULT_STEP_SIZE = 0.01
-DEFAULT_STOP_TIME = 200.0
-
-
-def parse_simulation(
-    value: Any, default_step: float = DEFAULT_STEP_SIZE, default_stop: float = DEFAULT_STOP_TIME
-) -> Simulation:
-    """The ``simulation`` block; a missing step size is ``default_step``, a missing stop time
-    ``default_stop`` rounded to a whole number of output intervals (at least one)."""
-    path = "simulation"
-    obj = _check_object(value, path, tuple(f.name for f in dataclasses.fields(Simulation)))
-    step = _positive(_get_number(obj, "step_size", path, default=default_step), "simulation.step_size")
-    interval = _positive(_get_number(obj, "output_interval", path, default=step), "simulation.output_interval")
-    if "stop_time" in obj:
-        stop = _get_number(obj, "stop_time", path)
-    else:
-        stop = max(1, round(default_stop / interval)) * interval
-    if stop < 0.0:
-        raise ScenarioError("simulation.stop_time", f"must be >= 0, got {stop:g}")
-    if not _whole_multiple(interval, step):
-        raise ScenarioError(
-            "simulation.output_interval",
-            f"{interval:g} is not a whole number of steps of {step:g} ({interval / step:.6g} steps)",
-        )
-    if not _whole_multiple(stop, step):
-        raise ScenarioError(
-            "simulation.stop_time",
-            f"{stop:g} is not a whole number of steps of {step:g} ({stop / step:.6g} steps)",
-        )
-    if not _whole_multiple(stop, interval):
-        raise ScenarioError(
-            "simulation.stop_time",
-            f"{stop:g} is not a whole number of output intervals of {interval:g} ({stop / interval:.6g} intervals)",
-        )
-    if stop / step > MAX_STEPS:
-        raise ScenarioError(
-            "simulation.step_size",
-            f"{step:g} gives {stop / step:.3g} steps to t = {stop:g}; at most {MAX_STEPS:.0e}",
-        )
-    master = obj.get("master", MASTERS[0])
-    if not isinstance(master, str):
-        raise ScenarioError("simulation.master", f"expected a string, got {_type_name(master)}")
-    if master not in MASTERS:
-        close = _suggest(master.replace("_", "-").replace(" ", "-"), MASTERS, cutoff=0.5)
-        hint = f"did you mean {close!r}? " if close else ""
-        raise ScenarioError("simulation.master", f"unknown master {master!r}; {hint}known: {', '.join(MASTERS)}")
-    return Simulation(stop_time=stop, step_size=step, output_interval=interval, master=master)
-
-
-def _check_towline_angle(initial: Mapping[str, float], towline: Towline) -> None:
-    s = towline_sin_gamma(
-        initial["y1"], initial["psi1"], initial["y2"], initial["psi2"],
-        towline.length, towline.attachment_leading, towline.attachment_trailing,
-    )  # fmt: skip
-    if not abs(s) < 1.0:
-        raise ScenarioError(
-            "initial",
-            f"the towline starts at or past 90 degrees: sin(gamma) = {s:.6g} "
-            f"(y2 + xp2 sin psi2 - y1 + xp1 sin psi1 must be shorter than the towline length {towline.length:g})",
-        )
-
-
 # --------------------------------------------------------------------------- parse / dump
 
 _TOP_KEYS = ("name", "description", "ships", "towline", "controller", "initial", "simulation")
@@ -493,9 +283,7 @@ def parse_scenario(data: Any, origin: str = "<dict>") -> Scenario:
     missing ``name`` defaults to the stem of a file path.
     """
     if isinstance(data, Mapping) and "units" in data:
-        from towfmu.scenario.dimensional import TOP_KEYS as si_keys
-
-        obj = _check_object(data, "", si_keys)
+        obj = _check_object(data, "", SI_TOP_KEYS)
     else:
         obj = _check_object(data, "", _TOP_KEYS)
 
@@ -516,9 +304,7 @@ def parse_scenario(data: Any, origin: str = "<dict>") -> Scenario:
         raise ScenarioError("description", f"expected a string, got {_type_name(description)}")
 
     if "units" in obj:
-        from towfmu.scenario.dimensional import parse_si
-
-        return parse_si(obj, name, description)
+        return Scenario(**parse_si(obj, name, description))
     for key in ("ships", "towline", "controller"):
         if key not in obj:
             raise ScenarioError(key, "missing")
@@ -526,13 +312,13 @@ def parse_scenario(data: Any, origin: str = "<dict>") -> Scenario:
     for key in ("leading", "trailing"):
         if key not in ships:
             raise ScenarioError(f"ships.{key}", "missing")
-    leading = _parse_ship(ships["leading"], "ships.leading", "leading")
-    trailing = _parse_ship(ships["trailing"], "ships.trailing", "trailing")
+    leading = parse_ship(ships["leading"], "ships.leading", "leading")
+    trailing = parse_ship(ships["trailing"], "ships.trailing", "trailing")
     towline = _parse_towline(obj["towline"])
     controller = _parse_controller(obj["controller"])
     initial = _parse_initial(obj.get("initial", {}))
     simulation = parse_simulation(obj.get("simulation", {}))
-    _check_towline_angle(initial, towline)
+    check_towline_angle(initial, towline)
 
     partial = Scenario(
         name=name, description=description, leading=leading, trailing=trailing, towline=towline,
@@ -553,8 +339,6 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     """The normalised JSON-able form of a scenario (every default written out; an SI
     scenario's in SI, its ships by length and prime coefficients on the reference length)."""
     if scenario.units == "SI":
-        from towfmu.scenario.dimensional import si_source
-
         return si_source(scenario)
     c = scenario.controller
     controller: dict[str, Any] = (
