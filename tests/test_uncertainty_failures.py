@@ -153,3 +153,14 @@ def test_nominal_gains_evaluate_every_sample(tug) -> None:
         tow = tug.towline
         M = coupled_matrix(lead, trail, tow.tension, tow.length, tow.attachment_leading, tow.attachment_trailing, K)
         assert res.degree[i] == pytest.approx(np.linalg.eigvals(M).real.max(), rel=1e-9)
+
+
+def test_the_report_says_what_was_left_out(tug) -> None:
+    pytest.importorskip("jinja2")
+    from towfmu.report.html import render_report
+
+    spec = load_uncertainty_spec({}, spread=0.2, samples=500, seed=7)
+    res = run_uncertainty(tug, spec, tc_samples=0, sobol_n=None)
+    html = render_report(tug, uncertainty=res)
+    assert res.failed > 0 and f"of {res.valid} valid samples" in html
+    assert f"Left out of the statistics: {res.failed} of 500 samples" in html

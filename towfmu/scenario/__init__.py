@@ -1,6 +1,8 @@
 """Scenarios: the JSON format, its validation, and the Scenario data classes.
 
-- :mod:`.schema`      the data classes and the JSON reader (validated before anything runs)
+- :mod:`.schema`      the Scenario and the JSON reader (validated before anything runs)
+- :mod:`.dimensional` the reader of SI scenarios (``"units": "SI"``), used by ``schema``
+- :mod:`.sections`    the sections both readers share (towline, controller, simulation, a ship)
 - :mod:`.validation`  primitives shared with the study specs (one field, one reason)
 - :mod:`.bundled`     the scenarios and study specs shipped as package data; a bare name
                       (``unstable``) means the bundled file
