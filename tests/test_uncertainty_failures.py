@@ -132,6 +132,7 @@ def test_cli_survives_failed_samples_and_a_bad_nominal_exits_2(tug, tmp_path: Pa
     assert main([str(bad_path), *args, "--out", str(tmp_path / "b")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: ") and "uncontrollable from the rudder" in err and err.count("\n") == 1
+    assert not (tmp_path / "b").exists()  # refused before any work
 
 
 def test_nominal_gains_evaluate_every_sample(tug) -> None:

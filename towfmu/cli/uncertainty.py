@@ -105,7 +105,7 @@ def _write_figures(result, out: Path) -> list[Path]:
 
 def _body(args: argparse.Namespace) -> int:
     from towfmu.scenario import load_scenario
-    from towfmu.studies.uncertainty import load_uncertainty_spec, parse_spread, run_uncertainty
+    from towfmu.studies.uncertainty import check_nominal, load_uncertainty_spec, parse_spread, run_uncertainty
 
     scenario = load_scenario(args.scenario)
     overrides = {"samples": args.samples, "seed": args.seed, "distribution": args.distribution, "gains": args.gains}
@@ -114,6 +114,7 @@ def _body(args: argparse.Namespace) -> int:
     spec = load_uncertainty_spec(args.spec if args.spec is not None else {}, **overrides)
     if args.sobol and args.sobol & (args.sobol - 1):
         raise ScenarioError("--sobol", f"must be a power of 2, got {args.sobol}")
+    check_nominal(scenario, spec)  # a nominal scenario that cannot be evaluated: exit 2 before any work
     out: Path = args.out if args.out is not None else Path("results") / "uncertainty" / scenario.name
     from towfmu.studies.executors import make_executor
 

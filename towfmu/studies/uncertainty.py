@@ -77,6 +77,7 @@ __all__ = [
     "clarke_spread",
     "clopper_pearson",
     "critical_tc_samples",
+    "check_nominal",
     "draw_samples",
     "failure_codes",
     "load_uncertainty_spec",
@@ -536,6 +537,17 @@ class UncertaintyResult:
         return out
 
 
+def check_nominal(base: Scenario, spec: UncertaintySpec) -> float:
+    """The nominal scenario's degree of stability, after checking that every uncertain parameter
+    exists. Its failure (e.g. a leading ship uncontrollable from its rudder) is the input's fault:
+    ScenarioError / ParameterError (exit 2), before any sampling; a *sample* that fails is counted
+    and left out instead (:data:`FAILURE_REASONS`)."""
+    from towfmu.studies.parameters import AnalyticModel
+
+    _nominal(base, spec.parameters)
+    return float(AnalyticModel(base).degree({}))
+
+
 def run_uncertainty(
     base: Scenario,
     spec: UncertaintySpec,
@@ -551,14 +563,9 @@ def run_uncertainty(
     to skip the critical TC; sobol_n: the Sobol base count (None to skip); region: "length" or
     "tension" for the probability map (None to skip); on_stage: called with the result so far
     after each stage (samples, critical TC, Sobol, region), e.g. to keep it on disk."""
-    from towfmu.studies.parameters import AnalyticModel
-
     ex = executor if executor is not None else _inline()
     base_json = json.dumps(base.source, sort_keys=True)
-    _nominal(base, spec.parameters)  # check every parameter exists before any work
-    # The nominal scenario must evaluate (its failure is the input's fault: ParameterError, exit 2);
-    # a sample that fails is counted and left out (FAILURE_REASONS).
-    nominal_degree = float(AnalyticModel(base).degree({}))
+    nominal_degree = check_nominal(base, spec)
     t0 = time.perf_counter()
     tasks = [(base_json, spec, i, e - s) for i, (s, e) in enumerate(_chunks(spec.samples))]
     parts = ex.map(_degree_task, tasks, desc="samples")
