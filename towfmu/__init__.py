@@ -66,6 +66,7 @@ _EXPORTS = {
     "HopfPoint": "towfmu.nonlinear.normal_form",
     "Scale": "towfmu.physics.units",
     "CLARKE_SCATTER": "towfmu.physics.clarke",
+    "clarke_probability": "towfmu.studies.clarke_trust",
     # names shared by every layer
     "STATE_ORDER": "towfmu.names",
     "STATE_NAMES": "towfmu.names",
