@@ -999,13 +999,14 @@ def sanity_slip_example() -> str:
 @generator
 def mmg_rudder_example() -> str:
     """``towfmu rudder`` from a rudder's particulars, and the turning test's refusal for the tug."""
-    args = ["towfmu.rudder", "--length", "32", "--area", "4.8", "--span", "2.4"]
+    args = ["towfmu", "rudder", "--length", "32", "--area", "4.8", "--span", "2.4"]
     out = "```\n$ python -m " + " ".join(args) + "\n" + _command(args)
-    clarke = _command(["towfmu.ship", "clarke", "--length", "32", "--beam", "10", "--draught", "4.5",
+    clarke = _command(["towfmu", "ship", "clarke", "--length", "32", "--beam", "10", "--draught", "4.5",
                        "--block-coefficient", "0.55", "--gyration-radius", "8", "--json"]).splitlines()  # fmt: skip
     coefficients = [x for x in clarke if x.startswith("{")][0]
     turn = [
-        "towfmu.rudder",
+        "towfmu",
+        "rudder",
         "--coefficients",
         coefficients,
         "--length",
