@@ -1,8 +1,11 @@
 /* towfmu's compiled hot loop: the master's macro steps as a small program of FMI calls.
  *
- * Plain C, no Python headers: towfmu/master/hotloop.py compiles it with the system's C compiler
- * (cc -O2 -shared -fPIC -ffp-contract=off) on first use and loads it with ctypes.PyDLL, so the
- * interpreter lock stays held and the pythonfmu FMUs re-enter Python without a lock hand-over.
+ * A C extension module, towfmu.master._hotloop, compiled when the package is installed (setup.py:
+ * an optional extension with -ffp-contract=off; an install without a C compiler runs the Python
+ * loop). Nothing is compiled or loaded at run time from anywhere else. The module only exports the
+ * addresses of the two entry points below (run_address, run_once_address); towfmu/master/hotloop.py
+ * calls them through ctypes.PYFUNCTYPE, so the interpreter lock stays held and the pythonfmu FMUs
+ * re-enter Python without a lock hand-over.
  * The program (which FMI call on which instance and arrays, and the copies between them) is built
  * by hotloop.py from the coupling plan, the same calls in the same order as the Python loop in
  * algorithms.py, so both give the same numbers bit for bit.
@@ -10,8 +13,11 @@
  * Every FMI status is checked after every call: a status above fmi2Warning ends the run at once
  * and is reported (op index, status); nothing more is called on any instance. Before every macro
  * step the stop flag is read (towfmu.interrupts.FLAG: a signal arrived), after it the guards are
- * checked (|value| < limit, NaN fails).
+ * checked (|value| < limit, NaN fails). After every completed step its number is written to
+ * *progress (towfmu.interrupts.PROGRESS), which the step watchdog reads.
  */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
 #include <math.h>
 #include <stddef.h>
 
@@ -119,9 +125,9 @@ static long long run_ops(const tf_instance *insts, const tf_op *ops, long long n
 /* Macro steps k0 + 1 .. k1 (step k goes from t0 + (k - 1) h to t0 + k h, as the Python loop).
  * out[0]: the last step completed; out[1]: RUN_*; out[2]: the failed op; out[3]: its status;
  * out[4]: the violated guard. Guard g is violated when !(fabs(*guard_value[g]) < guard_limit[g]). */
-long long towfmu_run(const tf_instance *insts, const tf_op *ops, long long nops, double *const *guard_value,
+static long long towfmu_run(const tf_instance *insts, const tf_op *ops, long long nops, double *const *guard_value,
                      const double *guard_limit, long long nguards, double t0, double h, long long k0, long long k1,
-                     volatile const int *stop, long long *out)
+                     volatile const int *stop, volatile long long *progress, long long *out)
 {
     out[1] = RUN_DONE;
     out[2] = out[3] = out[4] = -1;
@@ -141,6 +147,7 @@ long long towfmu_run(const tf_instance *insts, const tf_op *ops, long long nops,
             out[3] = status;
             return out[1];
         }
+        if (progress) *progress = k;
         for (long long g = 0; g < nguards; g++) {
             if (!(fabs(*guard_value[g]) < guard_limit[g])) {
                 out[0] = k;
@@ -155,8 +162,26 @@ long long towfmu_run(const tf_instance *insts, const tf_op *ops, long long nops,
 }
 
 /* The ops once (the extractor's single steps), at time t: the failed op or -1; *status its status. */
-long long towfmu_run_once(const tf_instance *insts, const tf_op *ops, long long nops, double t, double h, int *status)
+static long long towfmu_run_once(const tf_instance *insts, const tf_op *ops, long long nops, double t, double h, int *status)
 {
     *status = 0;
     return run_ops(insts, ops, nops, t, h, status);
+}
+
+/* The module: the two entry points' addresses as integers (hotloop.py gives them their C types). */
+static struct PyModuleDef hotloop_module = {
+    PyModuleDef_HEAD_INIT, "_hotloop", "towfmu's compiled macro-step loop (see towfmu/master/hotloop.py)", -1, NULL,
+};
+
+PyMODINIT_FUNC PyInit__hotloop(void)
+{
+    PyObject *m = PyModule_Create(&hotloop_module);
+    if (m == NULL) return NULL;
+    if (PyModule_AddObject(m, "run_address", PyLong_FromVoidPtr((void *)&towfmu_run)) < 0 ||
+        PyModule_AddObject(m, "run_once_address", PyLong_FromVoidPtr((void *)&towfmu_run_once)) < 0 ||
+        PyModule_AddIntConstant(m, "abi", 2) < 0) {
+        Py_DECREF(m);
+        return NULL;
+    }
+    return m;
 }

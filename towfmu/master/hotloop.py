@@ -5,11 +5,14 @@ is about 0.3-0.5 us, and a Gauss-Seidel macro step of the towing pair makes 12 F
 compiled loop makes them from C instead, with the same arrays, in the same order, and checks
 every status, so the results are those of the Python loop bit for bit (tests/test_master.py).
 
-The C source is compiled on first use with the system's C compiler into a cache directory
-(``$TOWFMU_CACHE``, else ``$XDG_CACHE_HOME/towfmu`` or ``~/.cache/towfmu``), keyed by a hash of
-the source, and loaded with ``ctypes.PyDLL`` (the interpreter lock stays held: the pythonfmu
-FMUs re-enter Python from the same thread at no cost). Without a compiler, or with
-``TOWFMU_HOTLOOP=0``, :func:`library` is None and the master runs its Python loop.
+The C source is a C extension module, ``towfmu.master._hotloop``, compiled when the package is
+installed (setup.py; ``pip install -e .`` builds it in place) and imported like any other module
+from the package's own folder: nothing is compiled at run time, no shared object is cached or
+loaded from anywhere else (docs/faults.md). The module exports the addresses of its two entry
+points, called through ``ctypes.PYFUNCTYPE`` (the interpreter lock stays held: the pythonfmu
+FMUs re-enter Python from the same thread at no cost). Without the module (an install without a
+C compiler), or with ``TOWFMU_HOTLOOP=0``, :func:`library` is None and the master runs its
+Python loop, with the same numbers.
 
 A :class:`Program` is built from a :class:`~towfmu.master.coupling.Coupling` by an algorithm's
 ``program(builder, coupling)`` (see algorithms.py), the op-for-op twin of its ``step``.
@@ -18,20 +21,11 @@ A :class:`Program` is built from a :class:`~towfmu.master.coupling.Coupling` by 
 from __future__ import annotations
 
 import ctypes
-import hashlib
 import os
-import platform
-import shutil
-import subprocess
-import sys
-import tempfile
-from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
 from towfmu.master.coupling import Coupling, Node
 from towfmu.master.fmu_instance import FMICallException, FmuInstance
-
-SOURCE = Path(__file__).with_name("_hotloop.c")
 
 OP_GET, OP_SET, OP_STEP, OP_COPY, OP_SAVE, OP_MEAN, OP_GETSTATE, OP_SETSTATE, OP_FREESTATE, OP_EXTRAPOLATE = range(10)
 RUN_DONE, RUN_FMI_FAILED, RUN_GUARD, RUN_STOPPED = range(4)
@@ -68,92 +62,63 @@ class TfOp(ctypes.Structure):
 
 
 _LIBRARY: Dict[str, object] = {}
+#: The entry points' C signatures (``towfmu_run``, ``towfmu_run_once`` in _hotloop.c).
+_RUN = ctypes.PYFUNCTYPE(
+    ctypes.c_longlong,
+    ctypes.POINTER(TfInstance),
+    ctypes.POINTER(TfOp),
+    ctypes.c_longlong,
+    ctypes.c_void_p,
+    ctypes.c_void_p,
+    ctypes.c_longlong,
+    ctypes.c_double,
+    ctypes.c_double,
+    ctypes.c_longlong,
+    ctypes.c_longlong,
+    ctypes.c_void_p,
+    ctypes.c_void_p,
+    ctypes.POINTER(ctypes.c_longlong),
+)
+_RUN_ONCE = ctypes.PYFUNCTYPE(
+    ctypes.c_longlong,
+    ctypes.POINTER(TfInstance),
+    ctypes.POINTER(TfOp),
+    ctypes.c_longlong,
+    ctypes.c_double,
+    ctypes.c_double,
+    ctypes.POINTER(ctypes.c_int),
+)
+#: The module's interface version this file calls (its ``abi``).
+_ABI = 2
 
 
-def _cache_dir() -> Path:
-    if os.environ.get("TOWFMU_CACHE"):
-        return Path(os.environ["TOWFMU_CACHE"])
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "towfmu"
+class _Library:
+    """The compiled module's two entry points, typed."""
 
-
-def _compiler() -> Optional[str]:
-    for name in (os.environ.get("CC"), "cc", "gcc", "clang"):
-        if name and shutil.which(name):
-            return name
-    return None
-
-
-def _build(target: Path) -> Optional[str]:
-    """Compile SOURCE into target; None on success, else why not."""
-    cc = _compiler()
-    if cc is None:
-        return "no C compiler (cc, gcc or clang) on PATH"
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(suffix=".so", dir=target.parent)
-    os.close(fd)
-    cmd = [cc, "-O2", "-shared", "-fPIC", "-ffp-contract=off", "-o", tmp, str(SOURCE)]
-    try:
-        proc = subprocess.run(cmd, capture_output=True, text=True, timeout=120)
-        if proc.returncode != 0:
-            return f"{' '.join(cmd)} failed: {proc.stderr.strip()[-300:]}"
-        os.replace(tmp, target)  # atomic: processes compiling at once all end with one good file
-        return None
-    except (OSError, subprocess.SubprocessError) as exc:
-        return f"{cc} failed: {exc}"
-    finally:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
+    def __init__(self, module) -> None:
+        self.module = module
+        self.towfmu_run = _RUN(module.run_address)
+        self.towfmu_run_once = _RUN_ONCE(module.run_once_address)
 
 
 def library():
-    """The loaded compiled loop, or None (no compiler, TOWFMU_HOTLOOP=0, not POSIX); see unavailable_reason()."""
+    """The compiled loop (towfmu.master._hotloop, built at install time), or None (not built,
+    TOWFMU_HOTLOOP=0); see unavailable_reason(). Never compiles, never raises."""
     if "lib" in _LIBRARY:
         return _LIBRARY["lib"]
     lib, reason = None, None
     if os.environ.get("TOWFMU_HOTLOOP", "1") == "0":
         reason = "disabled by TOWFMU_HOTLOOP=0"
-    elif os.name != "posix":
-        reason = "the compiled loop is built for POSIX systems only"
     else:
-        digest = hashlib.sha256(SOURCE.read_bytes()).hexdigest()[:16]
-        tag = f"{platform.machine()}-{sys.implementation.cache_tag}"
-        target = _cache_dir() / f"hotloop-{digest}-{tag}.so"
-        if not target.exists():
-            reason = _build(target)
-            if reason is not None:  # an unwritable cache: try a private temporary one
-                alt = Path(tempfile.gettempdir()) / f"towfmu-{os.getuid()}" / target.name
-                reason = None if alt.exists() else _build(alt)
-                target = alt
-        if reason is None:
-            try:
-                lib = ctypes.PyDLL(str(target))
-                lib.towfmu_run.restype = ctypes.c_longlong
-                lib.towfmu_run.argtypes = [
-                    ctypes.POINTER(TfInstance),
-                    ctypes.POINTER(TfOp),
-                    ctypes.c_longlong,
-                    ctypes.c_void_p,
-                    ctypes.c_void_p,
-                    ctypes.c_longlong,
-                    ctypes.c_double,
-                    ctypes.c_double,
-                    ctypes.c_longlong,
-                    ctypes.c_longlong,
-                    ctypes.c_void_p,
-                    ctypes.POINTER(ctypes.c_longlong),
-                ]
-                lib.towfmu_run_once.restype = ctypes.c_longlong
-                lib.towfmu_run_once.argtypes = [
-                    ctypes.POINTER(TfInstance),
-                    ctypes.POINTER(TfOp),
-                    ctypes.c_longlong,
-                    ctypes.c_double,
-                    ctypes.c_double,
-                    ctypes.POINTER(ctypes.c_int),
-                ]
-            except OSError as exc:
-                lib, reason = None, f"cannot load {target}: {exc}"
+        try:
+            from towfmu.master import _hotloop  # type: ignore[attr-defined]
+        except ImportError as exc:
+            reason = f"towfmu.master._hotloop was not built at install time ({exc})"
+        else:
+            if getattr(_hotloop, "abi", None) != _ABI:
+                reason = f"{_hotloop.__file__} is an older build (reinstall towfmu: pip install -e .)"
+            else:
+                lib = _Library(_hotloop)
     _LIBRARY["lib"], _LIBRARY["reason"] = lib, reason
     return lib
 
@@ -324,8 +289,9 @@ class Program:
                 raise refuse("fmi2DoStep") if refuse is not None else FMICallException("fmi2DoStep", 3)
             self.instances[k].component = inst.component
 
-    def run(self, t0: float, h: float, k0: int, k1: int, stop_flag=None) -> Tuple[int, int, int]:
-        """Macro steps k0+1 .. k1: (last step completed, RUN_* reason, guard index).
+    def run(self, t0: float, h: float, k0: int, k1: int, stop_flag=None, progress=None) -> Tuple[int, int, int]:
+        """Macro steps k0+1 .. k1: (last step completed, RUN_* reason, guard index); ``progress``
+        (a ctypes.c_longlong, e.g. towfmu.interrupts.PROGRESS) gets each completed step's number.
         Raises the instance's FmuCallError for a failed FMI call, after freeing the FMU states
         the step still held (not on an instance that may no longer be called)."""
         out = self.out
@@ -344,6 +310,7 @@ class Program:
             k0,
             k1,
             stop,
+            ctypes.addressof(progress) if progress is not None else None,
             out,
         )
         if out[1] == RUN_FMI_FAILED:
