@@ -10,7 +10,9 @@ __all__ = [
     "ClusterError",
     "FieldError",
     "FmuCallError",
+    "FmuMismatchError",
     "FmuMissingError",
+    "StepTimeout",
     "Interrupted",
     "MissingDependencyError",
     "ParameterError",
@@ -48,6 +50,17 @@ class ParameterError(FieldError):
 
 class FmuMissingError(TowfmuError):
     """An FMU is not there or cannot be loaded (typically: not built yet)."""
+
+
+class FmuMismatchError(FmuMissingError):
+    """An FMU is not what its slot needs (another model identifier, GUID or version, a variable
+    missing or of another causality): one line naming the slot, the file and what differs."""
+
+
+class StepTimeout(Exception):
+    """Raised by the step watchdog (towfmu.interrupts.step_watchdog) in the main thread when a
+    macro step takes longer than its limit; an Exception, so that an FMU's Python code that
+    receives it returns a failed status to the master."""
 
 
 class SimulationError(TowfmuError):

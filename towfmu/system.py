@@ -43,10 +43,30 @@ PAIR_INSTANCES: Dict[str, str] = {
 
 @dataclass(frozen=True)
 class Component:
-    """One FMU instance: fmu is the model identifier in fmu_catalog.FMUS."""
+    """One FMU instance: fmu is the model identifier in fmu_catalog.FMUS (the FMU file's stem);
+    guid, if given, the GUID its FMU must have."""
 
     fmu: str
     parameters: Mapping[str, float] = field(default_factory=dict)
+    guid: Optional[str] = None
+
+
+#: The causalities a variable may have for each use a system makes of it.
+SOURCE_CAUSALITIES = ("output",)
+TARGET_CAUSALITIES = ("input",)
+PARAMETER_CAUSALITIES = ("parameter", "input")
+
+
+@dataclass(frozen=True)
+class Slot:
+    """What an instance's FMU must be: its model identifier (``fmu``), its GUID if the system
+    fixes one, and the Real variables the system uses with the causalities each may have
+    (() for any: a recorded signal or a guard, which are only read)."""
+
+    instance: str
+    fmu: str
+    guid: Optional[str]
+    variables: Mapping[str, Tuple[str, ...]]
 
 
 @dataclass(frozen=True)
@@ -83,6 +103,34 @@ class SystemDescription:
         for inst, params in changes.items():
             comps[inst] = replace(comps[inst], parameters={**comps[inst].parameters, **params})
         return replace(self, components=comps)
+
+    def slot(self, instance: str) -> Slot:
+        """The Slot of an instance: its connections' ends (outputs feed inputs), the parameters it
+        is given, the signals and guards read from it."""
+        uses: Dict[str, set] = {}
+
+        def need(variable: str, allowed: Tuple[str, ...]) -> None:
+            uses.setdefault(variable, set()).add(allowed)
+
+        for c in self.connections:
+            if c.source[0] == instance:
+                need(c.source[1], SOURCE_CAUSALITIES)
+            if c.target[0] == instance:
+                need(c.target[1], TARGET_CAUSALITIES)
+        comp = self.components[instance]
+        for name in comp.parameters:
+            need(name, PARAMETER_CAUSALITIES)
+        for inst, var in [*self.signals.values(), *((g.instance, g.variable) for g in self.guards)]:
+            if inst == instance:
+                need(var, ())
+        variables = {}
+        for var, sets in uses.items():
+            allowed = [a for a in sets if a]
+            common = set(allowed[0]).intersection(*allowed[1:]) if allowed else set()
+            variables[var] = tuple(sorted(common)) if allowed else ()
+            if allowed and not common:  # contradictory uses: name them all
+                variables[var] = tuple(sorted(set().union(*allowed)))
+        return Slot(instance, comp.fmu, comp.guid, variables)
 
     def validate(self) -> None:
         """Raise ValueError if a connection names an unknown instance or feeds one input twice."""

@@ -123,6 +123,9 @@ def run_engine(
         from towfmu.engines.ecos import run_ecos as run
     else:
         raise ValueError(f"unknown engine {name!r}; known: {', '.join(ENGINES)}")
+    from towfmu.archives import check_archive
+
+    check_archive(ssp_path, nested=True)  # the engine unpacks it itself: the limits first
     return run(ssp_path, stop_time, step_size, output_every, system)
 
 

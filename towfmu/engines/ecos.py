@@ -104,12 +104,18 @@ def run_ecos(
 
 def _follows_start_parameters(fmu: Path, outputs: Sequence[str]) -> bool:
     """True if, in initialisation mode, each output X shows a value just set to its parameter X_start."""
-    from fmpy import extract, read_model_description
+    from fmpy import read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    md = read_model_description(str(fmu))
+    from towfmu.archives import extract_archive
+
+    directory = str(extract_archive(fmu, prefix="towfmu_probe_"))
+    try:
+        md = read_model_description(directory)
+    except Exception:
+        shutil.rmtree(directory, ignore_errors=True)
+        raise
     vr = {v.name: v.valueReference for v in md.modelVariables}
-    directory = extract(str(fmu))
     slave = FMU2Slave(
         guid=md.guid, unzipDirectory=directory, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="probe"
     )

@@ -22,7 +22,7 @@ from towfmu.fmu.catalog import fmu_path
 from towfmu.master import hotloop
 from towfmu.master.algorithms import Algorithm, make_algorithm
 from towfmu.master.coupling import Coupling
-from towfmu.master.fmu_instance import FmuInstance
+from towfmu.master.fmu_instance import FmuInstance, check_system_fmus
 from towfmu.master.observers import Observer, ProgressObserver, TimeSeriesRecorder
 from towfmu.system import SystemDescription
 
@@ -61,6 +61,7 @@ class Execution:
         self.system = system
         self.instances: Dict[str, FmuInstance] = {}
         try:
+            check_system_fmus(system, fmu_dir)  # each FMU what its slot needs, before instantiating
             for name, comp in system.components.items():
                 self.instances[name] = FmuInstance(fmu_path(comp.fmu, fmu_dir), name)
             self.coupling = Coupling(system, self.instances)

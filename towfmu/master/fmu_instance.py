@@ -24,17 +24,20 @@ import atexit
 import ctypes
 import itertools
 import shutil
+import sys
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Mapping, Optional, Sequence, Tuple
 
-from fmpy import extract, read_model_description
+from fmpy import read_model_description
 from fmpy.fmi1 import FMICallException
 from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, fmi2True
 
 import towfmu.interrupts as interrupts
-from towfmu.errors import FmuCallError, FmuMissingError, SimulationError
-from towfmu.fmu.catalog import build_command
+from towfmu._version import __version__
+from towfmu.archives import ArchiveError, extract_archive
+from towfmu.errors import FmuCallError, FmuMismatchError, FmuMissingError, SimulationError
+from towfmu.fmu.catalog import FMUS, build_command
 
 # Instance states (FMI 2.0 co-simulation state machine, as far as the master needs it).
 INSTANTIATED, INITIALIZING, INITIALIZED, STEP_FAILED, ERROR, FATAL, FREED = (
@@ -71,7 +74,8 @@ def _register_worker_cleanup() -> None:
 
 
 def load_fmu(path: Path):
-    """(unzip directory, model description) of an FMU, extracted once per process."""
+    """(unzip directory, model description) of an FMU, extracted once per process (within the
+    archive limits of towfmu.archives; a failed extraction leaves no folder behind)."""
     path = Path(path)
     if not path.exists():
         raise FmuMissingError(f"FMU not found: {path} (build the FMUs with: {build_command()})")
@@ -79,12 +83,100 @@ def load_fmu(path: Path):
     if key not in _EXTRACTED:
         _register_worker_cleanup()
         try:
-            md = read_model_description(str(path))
-            directory = extract(str(path))
+            directory = str(extract_archive(path, prefix="towfmu_fmu_"))
+        except ArchiveError as exc:
+            raise FmuMissingError(f"cannot read FMU {exc}") from exc
+        try:
+            md = read_model_description(directory)
         except Exception as exc:
+            shutil.rmtree(directory, ignore_errors=True)
             raise FmuMissingError(f"cannot read FMU {path}: {exc}") from exc
         _EXTRACTED[key] = (directory, md)
     return _EXTRACTED[key]
+
+
+#: The member every FMU built by towfmu has (the hash of its sources, towfmu.fmu.build).
+OWN_MARKER = "resources/towfmu_build.txt"
+#: The files whose foreign-FMU note was printed (once per file and process).
+_NOTED: set = set()
+
+
+def is_own_fmu(directory: str, md) -> bool:
+    """Whether an extracted FMU was built by towfmu (one of its four, with its build record)."""
+    identifier = md.coSimulation.modelIdentifier if md.coSimulation is not None else None
+    return identifier in FMUS and (Path(directory) / OWN_MARKER).is_file()
+
+
+def check_slot(slot, path: Path, directory: str, md, guids: Optional[Dict[str, str]] = None) -> Optional[str]:
+    """Check an FMU against what its slot (towfmu.system.Slot) needs, before instantiating it.
+
+    Raises FmuMismatchError (one line: the slot, the file, what differs) for another model
+    identifier, a GUID the system fixes or that another file in the system already has (a copy),
+    for towfmu's own FMUs another towfmu version, and for a variable the slot uses that is missing,
+    not Real or of another causality. Returns a note for a foreign FMU that fits (None for towfmu's
+    own). ``guids``: GUID -> file of the slots checked so far (updated)."""
+    where = f"slot {slot.instance!r} ({slot.fmu}): {path}"
+    rebuild = f"; rebuild the FMUs with {build_command()}"
+    cosim = md.coSimulation
+    identifier = cosim.modelIdentifier if cosim is not None else None
+    if identifier != slot.fmu:
+        what = "no co-simulation interface" if cosim is None else f"model identifier {identifier!r}"
+        raise FmuMismatchError(f"{where} is not a {slot.fmu} FMU: it has {what}{rebuild}")
+    guid = (md.guid or "").strip()
+    if not guid:
+        raise FmuMismatchError(f"{where} has no GUID")
+    if slot.guid is not None and guid != slot.guid:
+        raise FmuMismatchError(f"{where} has GUID {guid}, the system needs {slot.guid}")
+    if guids is not None:
+        other = guids.setdefault(guid, str(Path(path).resolve()))
+        if other != str(Path(path).resolve()):
+            raise FmuMismatchError(f"{where} has the GUID of {other} (GUID {guid}): a copy of another FMU{rebuild}")
+    own = is_own_fmu(directory, md)
+    if own and (md.version or "") != __version__:
+        raise FmuMismatchError(
+            f"{where} was built by towfmu {md.version or '(no version)'}, this is towfmu {__version__}{rebuild}"
+        )
+    variables = {v.name: v for v in md.modelVariables}
+    for name, allowed in slot.variables.items():
+        v = variables.get(name)
+        if v is None:
+            raise FmuMismatchError(f"{where} has no variable {name!r}")
+        if v.type != "Real":
+            raise FmuMismatchError(f"{where}: variable {name!r} is {v.type}, not Real")
+        if allowed and v.causality not in allowed:
+            raise FmuMismatchError(
+                f"{where}: variable {name!r} is a {v.causality}, the slot needs {' or '.join(allowed)}"
+            )
+    if own:
+        return None
+    return (
+        f"slot {slot.instance!r}: {path} was not built by towfmu ({md.generationTool or 'unknown tool'}, GUID {guid}); "
+        "its model identifier and variables fit, so it runs"
+    )
+
+
+def check_system_fmus(system, fmu_dir: Optional[Path] = None) -> List[str]:
+    """check_slot for every instance of a SystemDescription (its FMUs loaded, not instantiated);
+    returns the notes of foreign FMUs, each printed once to stderr as ``note: ...``."""
+    from towfmu.fmu.catalog import fmu_path
+
+    guids: Dict[str, str] = {}
+    notes = []
+    for name, comp in system.components.items():
+        path = fmu_path(comp.fmu, fmu_dir)
+        directory, md = load_fmu(path)
+        note = check_slot(system.slot(name), path, directory, md, guids)
+        if note is not None:
+            notes.append(note)
+            print_note(path, note)
+    return notes
+
+
+def print_note(path: Path, note: str) -> None:
+    """``note: ...`` on stderr, once per FMU file and process."""
+    if str(path) not in _NOTED:
+        _NOTED.add(str(path))
+        print(f"note: {note}", file=sys.stderr)
 
 
 @dataclass(frozen=True)

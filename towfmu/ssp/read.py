@@ -4,12 +4,12 @@ from __future__ import annotations
 
 import atexit
 import shutil
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 from xml.etree import ElementTree as ET
 
+from towfmu.archives import ArchiveError, check_archive, extract_archive
 from towfmu.ssp.common import ANNOTATION_TYPE, SSD_NAME, SspError, _q
 from towfmu.ssp.scenario_packages import _EXTRACTED
 from towfmu.system import Component, Connection, Guard, SystemDescription
@@ -71,14 +71,21 @@ def _ssd_experiment(root: ET.Element) -> Dict[str, float]:
 
 def read_ssp_experiment(path: Path) -> Dict[str, float]:
     """The default experiment of an .ssp: startTime, stopTime, stepSize [L/U] where given."""
-    with zipfile.ZipFile(path) as z:
-        return _ssd_experiment(_parse(z.read(SSD_NAME), f"{path}:{SSD_NAME}"))
+    try:
+        check_archive(path)
+        with zipfile.ZipFile(path) as z:
+            return _ssd_experiment(_parse(z.read(SSD_NAME), f"{path}:{SSD_NAME}"))
+    except ArchiveError as exc:
+        raise SspError(str(exc)) from None
+    except (KeyError, zipfile.BadZipFile) as exc:
+        raise SspError(f"{path}: {exc}") from None
 
 
 def read_ssp(path: Path, extract_dir: Optional[Path] = None) -> Tuple[SystemDescription, Path]:
     """(SystemDescription, FMU folder) of an .ssp (a zip) or of an unpacked SSP folder.
 
-    A zip is extracted to extract_dir (default: a temporary folder removed at exit);
+    A zip is checked against the archive limits (towfmu.archives: itself and the FMUs in it)
+    and extracted to extract_dir (default: a temporary folder removed at exit);
     the FMU folder is where the components' FMUs are, so that
     ``simulate(system, ..., fmu_dir=fmu_dir)`` runs the package. Components must
     reference FMUs as ``<folder>/<model identifier>.fmu``, all in one folder."""
@@ -86,16 +93,13 @@ def read_ssp(path: Path, extract_dir: Optional[Path] = None) -> Tuple[SystemDesc
     if path.is_dir():
         root_dir = path
     else:
-        try:
-            archive = zipfile.ZipFile(path)
-        except (OSError, zipfile.BadZipFile) as exc:
-            raise SspError(f"{path}: not an SSP archive ({exc})") from None
+        try:  # within the archive limits; a failed extraction leaves no folder behind
+            check_archive(path, nested=True)
+            root_dir = extract_archive(path, extract_dir, prefix="towfmu_ssp_")
+        except ArchiveError as exc:
+            raise SspError(str(exc) if exc.member else f"{path}: not an SSP archive ({exc.reason})") from None
         if extract_dir is None:
-            extract_dir = Path(tempfile.mkdtemp(prefix="towfmu_ssp_"))
-            _EXTRACTED.append(str(extract_dir))
-        root_dir = Path(extract_dir)
-        with archive:
-            archive.extractall(root_dir)
+            _EXTRACTED.append(str(root_dir))
     ssd_file = root_dir / SSD_NAME
     if not ssd_file.exists():
         raise SspError(f"{path}: no {SSD_NAME}")
@@ -109,6 +113,7 @@ def read_ssp(path: Path, extract_dir: Optional[Path] = None) -> Tuple[SystemDesc
 
     components: Dict[str, Component] = {}
     outputs: List[Tuple[str, str]] = []
+    kinds: Dict[str, Dict[str, str]] = {}  # component -> connector -> kind
     fmu_dirs = set()
     elements = sys_el.find(_q("ssd:Elements"))
     for c_el in elements if elements is not None else ():
@@ -131,6 +136,7 @@ def read_ssp(path: Path, extract_dir: Optional[Path] = None) -> Tuple[SystemDesc
                 if inline is not None:
                     params.update(_read_parameter_set(inline, f"{what}: component {name!r}"))
         for con in c_el.iterfind(f"{_q('ssd:Connectors')}/{_q('ssd:Connector')}"):
+            kinds.setdefault(name, {})[_attr(con, "name", what)] = con.get("kind", "")
             if con.get("kind") == "output":
                 outputs.append((name, _attr(con, "name", what)))
         components[name] = Component(source.stem, params)
@@ -187,4 +193,30 @@ def read_ssp(path: Path, extract_dir: Optional[Path] = None) -> Tuple[SystemDesc
         system.validate()
     except ValueError as exc:
         raise SspError(f"{what}: {exc}") from None
-    return system, fmu_dirs.pop()
+    fmu_dir = fmu_dirs.pop()
+    _check_components(system, fmu_dir, kinds)
+    return system, fmu_dir
+
+
+def _check_components(system: SystemDescription, fmu_dir: Path, kinds: Dict[str, Dict[str, str]]) -> None:
+    """Each component's FMU is what the SSD says it is (towfmu.master.fmu_instance.check_slot: model
+    identifier, GUID, version, the variables the connections, parameters and signals use, and the
+    connectors' kinds as causalities); raises FmuMismatchError (exit 1), prints a note for a foreign FMU."""
+    from dataclasses import replace
+
+    from towfmu.fmu.catalog import fmu_path
+    from towfmu.master.fmu_instance import check_slot, load_fmu, print_note
+
+    guids: Dict[str, str] = {}
+    for name in system.components:
+        slot = system.slot(name)
+        variables = dict(slot.variables)
+        for connector, kind in kinds.get(name, {}).items():
+            if kind in ("input", "output", "parameter") and not variables.get(connector):
+                variables[connector] = (kind,)
+        slot = replace(slot, variables=variables)
+        path = fmu_path(system.components[name].fmu, fmu_dir)
+        directory, md = load_fmu(path)
+        note = check_slot(slot, path, directory, md, guids)
+        if note is not None:
+            print_note(path, note)
