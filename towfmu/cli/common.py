@@ -19,10 +19,13 @@ code   meaning
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib.util
 import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import NoReturn
 
 import towfmu.interrupts as interrupts
@@ -36,6 +39,8 @@ __all__ = [
     "EXIT_SIGTERM",
     "EXIT_STOPPED",
     "CommandParser",
+    "claim_output",
+    "require_extra",
     "positive_int",
     "whole_number",
     "print_error",
@@ -115,6 +120,53 @@ def quiet_warnings() -> None:
         warnings.filterwarnings("ignore", module=rf"{module}(\..*)?$")
 
 
+#: The output-folder locks of the running commands, one ExitStack per run_command (closed when it ends).
+_HELD: list[contextlib.ExitStack] = []
+
+
+def claim_output(folder: str | os.PathLike, option: str = "--out") -> Path:
+    """Take the command's output folder (created if missing): an exclusive lock on it
+    (towfmu.outdir.FolderLock) held until the command ends. Another towfmu command writing there
+    is refused at once: FolderBusy, one line naming the folder and the holder's pid, exit 2.
+    Returns the folder as a Path."""
+    from towfmu.outdir import FolderLock
+
+    folder = Path(folder)
+    if not _HELD:  # outside run_command: held until the process ends
+        _HELD.append(contextlib.ExitStack())
+    _HELD[-1].enter_context(FolderLock(folder, option))
+    return folder
+
+
+#: Optional extras: the import that must succeed -> (what needs it, the extra).
+EXTRAS = {
+    "SALib": "uncertainty",
+    "jinja2": "report",
+    "dask": "dask",
+    "distributed": "dask",
+    "fmu_manipulation_toolbox": "interop",
+    "libcosimpy": "engines",
+    "ecospy": "engines",
+}
+
+
+def require_extra(module: str, needed_by: str, field: str = "") -> None:
+    """Check, before any work, that an optional dependency can be found; else raise
+    MissingDependencyError (printed as one line with the pip command, exit 2), e.g.
+    ``error: towfmu uncertainty needs SALib: pip install 'towfmu[uncertainty]'``.
+    ``field``: the option that asks for it (``--dask``), named in the line if given."""
+    from towfmu.errors import MissingDependencyError
+
+    extra = EXTRAS.get(module, module.lower())
+    try:
+        found = importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        raise MissingDependencyError(field or needed_by, f"{'' if not field else needed_by + ' '}needs {module}: "
+                                     f"pip install 'towfmu[{extra}]'")  # fmt: skip
+
+
 def _interrupted(exc: Interrupted) -> int:
     print(exc.describe(), file=sys.stderr)
     return interrupts.exit_code(exc.signum)
@@ -138,32 +190,44 @@ def run_command(
             args = parser.parse_args(None if argv is None else list(argv))
         except SystemExit as exc:  # --help (0) or a usage error (2), already printed
             return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
-        try:
-            interrupts.check()
-            code = body(args)
-            if interrupts.pending() is not None:  # a signal after the last safe point: all is written
-                exc = Interrupted(interrupts.pending(), interrupts.last_time(), "after the results were written")
-                if exc.time is None:
-                    exc.summary = "after the command had finished; its results are complete"
-                return _interrupted(exc)
-            return code
-        except Interrupted as exc:
+        with contextlib.ExitStack() as held:  # the output folders' locks, released at the end
+            _HELD.append(held)
+            try:
+                return _body(args, body)
+            finally:
+                _HELD.remove(held)
+
+
+def _body(args: argparse.Namespace, body: Callable[[argparse.Namespace], int]) -> int:
+    """body(args) with towfmu's errors turned into one line and an exit code (see run_command)."""
+    try:
+        interrupts.check()
+        code = body(args)
+        if interrupts.pending() is not None:  # a signal after the last safe point: all is written
+            exc = Interrupted(interrupts.pending(), interrupts.last_time(), "after the results were written")
+            if exc.time is None:
+                exc.summary = "after the command had finished; its results are complete"
             return _interrupted(exc)
-        except KeyboardInterrupt:  # only before the handlers were installed
-            return _interrupted(Interrupted(interrupts.pending() or 2, None))
-        except FieldError as exc:
-            print_error(exc)
-            return EXIT_BAD_INPUT
-        except FmuMissingError as exc:
-            hint = "" if "build" in str(exc) else " (build them with: towfmu build)"
-            print_error(f"{exc}{hint}")
-            return EXIT_STOPPED
-        except SimulationError as exc:
-            print_error(f"simulation failed: {exc}")
-            return EXIT_STOPPED
-        except (TowfmuError, OSError) as exc:
-            print_error(exc)
-            return EXIT_STOPPED
+        return code
+    except Interrupted as exc:
+        return _interrupted(exc)
+    except KeyboardInterrupt:  # only before the handlers were installed
+        return _interrupted(Interrupted(interrupts.pending() or 2, None))
+    except FieldError as exc:
+        print_error(exc)
+        return EXIT_BAD_INPUT
+    except FmuMissingError as exc:
+        from towfmu.fmu.catalog import build_command
+
+        hint = "" if "build" in str(exc) else f" (build them with: {build_command()})"
+        print_error(f"{exc}{hint}")
+        return EXIT_STOPPED
+    except SimulationError as exc:
+        print_error(f"simulation failed: {exc}")
+        return EXIT_STOPPED
+    except (TowfmuError, OSError) as exc:
+        print_error(exc)
+        return EXIT_STOPPED
 
 
 def run_study(

@@ -35,6 +35,7 @@ from towfmu.cli.common import (
     EXIT_SIGINT,
     EXIT_STOPPED,
     CommandParser,
+    claim_output,
     print_error,
     run_command,
 )
@@ -276,10 +277,10 @@ class OutputError(TowfmuError):
 
 
 def _write_scenario_json(scenario: Scenario, out_dir: Path) -> Path:
+    from towfmu.outdir import write_text
+
     out_dir.mkdir(parents=True, exist_ok=True)
-    path = out_dir / "scenario.json"
-    path.write_text(json.dumps(scenario.source, indent=2) + "\n", encoding="utf-8")
-    return path
+    return write_text(out_dir / "scenario.json", json.dumps(scenario.source, indent=2) + "\n")
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -298,7 +299,8 @@ def _run(args: argparse.Namespace) -> int:
         gains = check_gains(scenario)
     except ImportError as exc:
         raise OutputError(f"cannot compute the controller gains (towfmu.control.gains unavailable: {exc})") from None
-    out_dir: Path = args.out if args.out is not None else Path("results") / scenario.name
+    # one writer per folder: another towfmu command writing there is refused here (exit 2)
+    out_dir: Path = claim_output(args.out if args.out is not None else Path("results") / scenario.name)
     for note in scenario.notes:
         print(f"warning: {note}", file=sys.stderr)
     scenario_json = _write(lambda: _write_scenario_json(scenario, out_dir), out_dir)

@@ -186,6 +186,7 @@ def stability_report(
 
 
 def write_linear_json(report: StabilityReport, path: Path) -> Path:
+    from towfmu.outdir import write_text
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(report.to_json_dict(), indent=2) + "\n", encoding="utf-8")
-    return path
+    return write_text(path, json.dumps(report.to_json_dict(), indent=2) + "\n")  # never through a link

@@ -17,6 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from towfmu.names import GAIN_NAMES, SIGNAL_NAMES
+from towfmu.outdir import replacing
 from towfmu.physics.units import KNOT, SIGNAL_UNITS
 
 if TYPE_CHECKING:
@@ -118,7 +119,7 @@ def write_timeseries_csv(result: Any, path: str | Path, si: bool = False) -> Pat
     time, signals = _signals(result)
     lists = {n: signals[n].tolist() for n in SIGNAL_NAMES}
     path.parent.mkdir(parents=True, exist_ok=True)
-    with open(path, "w", encoding="utf-8", newline="") as fh:
+    with replacing(path, "w", encoding="utf-8", newline="") as fh:  # a link at path is replaced, not followed
         fh.write(",".join(csv_header(si)) + "\n")
         for i, t in enumerate(time.tolist()):
             fh.write(csv_row(t, {n: lists[n][i] for n in SIGNAL_NAMES}, si))
@@ -186,7 +187,8 @@ def write_plots(
         if len(names) > 1 or stopped_early or name in ("psi1", "psi2"):
             ax.legend(loc="best", fontsize="small")
         path = out_dir / f"{stem}.png"
-        fig.savefig(path, dpi=110)
+        with replacing(path, "wb") as fh:
+            fig.savefig(fh, format="png", dpi=110)
         paths.append(path)
     return paths
 

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import towfmu.interrupts as interrupts
 from towfmu.master.observers import RowObserver
+from towfmu.outdir import open_in_place
 from towfmu.output.results import SIGNAL_NAMES, csv_header, csv_row
 
 __all__ = ["CsvStream"]
@@ -55,7 +56,8 @@ class CsvStream(RowObserver):
         """Create the file (and its folder) with the header line."""
         if self._fh is None:
             self.path.parent.mkdir(parents=True, exist_ok=True)
-            self._fh = open(self.path, "w", encoding="utf-8", newline="\n")  # noqa: SIM115 - closed in end()
+            # a new file renamed over the name at once: a link planted there is replaced, not followed
+            self._fh = open_in_place(self.path, "w", encoding="utf-8", newline="\n")
             self._fh.write(",".join(self.columns) + "\n")
             self.flush()
 

@@ -177,6 +177,7 @@ def render_report(
 def write_report(path: Union[str, Path], scenario: Any, **parts: Any) -> Path:
     """Write :func:`render_report` to ``path`` (UTF-8); returns the path."""
     path = Path(path)
+    from towfmu.outdir import write_text
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(render_report(scenario, **parts), encoding="utf-8")
-    return path
+    return write_text(path, render_report(scenario, **parts))  # a new file renamed over path: never through a link

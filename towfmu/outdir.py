@@ -1,0 +1,182 @@
+"""Output folders: one writer at a time, and files written without following links.
+
+- :class:`FolderLock`: an exclusive ``fcntl.flock`` on ``<folder>/.towfmu.lock`` (holding the
+  holder's pid), taken by every command that writes a results folder (run, sweep, region,
+  limit-cycle, uncertainty, design). A second one into the same folder is refused at once
+  (:class:`FolderBusy`, exit 2), naming the folder and the holder's pid. The kernel drops the lock
+  when the holder ends, however it ends; the file stays (removing it would let two writers lock
+  two different files).
+- :func:`replacing`, :func:`write_text`, :func:`write_bytes`, :func:`open_in_place`: a result file
+  is created new (``mkstemp``: O_CREAT | O_EXCL, never through a link) beside its final name and
+  renamed over it, so a symbolic link planted at that name is replaced, never followed, and a
+  reader never sees half a file (:func:`open_in_place` renames at once: ``timeseries.csv`` grows
+  in place as the run goes).
+
+Standard library only.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import os
+import tempfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+from towfmu.errors import FieldError, TowfmuError
+
+__all__ = [
+    "LOCK_NAME",
+    "FolderBusy",
+    "FolderLock",
+    "FolderUnwritable",
+    "open_in_place",
+    "replacing",
+    "write_bytes",
+    "write_text",
+]
+
+LOCK_NAME = ".towfmu.lock"
+
+
+class FolderBusy(FieldError):
+    """Another process writes into the folder (exit 2); ``pid`` is the holder's, if known."""
+
+    def __init__(self, folder: Path, pid: int | None, option: str = "--out") -> None:
+        self.folder, self.pid = Path(folder), pid
+        holder = f"pid {pid}" if pid else "a process whose pid is not recorded"
+        super().__init__(option, f"{folder} is being written by another towfmu command ({holder}); "
+                         "wait for it to end or choose another folder")  # fmt: skip
+
+
+class FolderUnwritable(TowfmuError):
+    """The folder cannot be created or written (exit 1); names the folder and why."""
+
+
+def _mode() -> int:
+    """The permissions a new file gets from the umask (mkstemp's own are 0600)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
+_MODE = _mode()
+
+
+def _why(exc: OSError) -> str:
+    return exc.strerror or str(exc)
+
+
+class FolderLock:
+    """Exclusive lock on an output folder (created if missing); use as a context manager."""
+
+    def __init__(self, folder: str | os.PathLike, option: str = "--out") -> None:
+        self.folder = Path(folder)
+        self.option = option
+        self._fd: int | None = None
+
+    def acquire(self) -> FolderLock:
+        import fcntl
+
+        try:
+            self.folder.mkdir(parents=True, exist_ok=True)
+            flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+            fd = os.open(self.folder / LOCK_NAME, flags, 0o644)
+        except OSError as exc:
+            if exc.errno == errno.ELOOP:  # a link planted at the lock's name
+                raise FolderUnwritable(
+                    f"cannot lock {self.folder}: {self.folder / LOCK_NAME} is a symbolic link"
+                ) from None
+            raise FolderUnwritable(f"cannot write the results to {self.folder}: {_why(exc)}") from None
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            try:
+                text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+            except OSError:
+                text = ""
+            os.close(fd)
+            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                raise FolderBusy(self.folder, int(text) if text.isdigit() else None, self.option) from None
+            raise FolderUnwritable(f"cannot lock {self.folder}: {_why(exc)}") from None
+        try:
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        except OSError:
+            pass  # a full disk: the lock holds all the same, without the pid
+        self._fd = fd
+        return self
+
+    def release(self) -> None:
+        if self._fd is not None:
+            with contextlib.suppress(OSError):
+                os.ftruncate(self._fd, 0)
+            os.close(self._fd)  # closing drops the flock
+            self._fd = None
+
+    @property
+    def held(self) -> bool:
+        return self._fd is not None
+
+    def __enter__(self) -> FolderLock:
+        return self.acquire()
+
+    def __exit__(self, *exc: object) -> None:
+        self.release()
+
+
+def _new_beside(path: Path) -> tuple[int, str]:
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        os.fchmod(fd, _MODE)
+    except OSError:
+        pass
+    return fd, tmp
+
+
+@contextlib.contextmanager
+def replacing(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> Iterator[IO[Any]]:
+    """Open a new file beside ``path`` for writing (``mode`` "w" or "wb", open()'s keywords) and,
+    when the block ends without an error, rename it over ``path``; on an error it is removed and
+    ``path`` is left as it was."""
+    path = Path(path)
+    fd, tmp = _new_beside(path)
+    try:
+        with os.fdopen(fd, mode, **kwargs) as fh:
+            yield fh
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
+
+
+def write_text(path: str | os.PathLike, text: str, encoding: str = "utf-8") -> Path:
+    """Path.write_text through :func:`replacing`."""
+    with replacing(path, "w", encoding=encoding, newline="") as fh:
+        fh.write(text)
+    return Path(path)
+
+
+def write_bytes(path: str | os.PathLike, data: bytes) -> Path:
+    """Path.write_bytes through :func:`replacing`."""
+    with replacing(path, "wb") as fh:
+        fh.write(data)
+    return Path(path)
+
+
+def open_in_place(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> IO[Any]:
+    """A new, empty file at ``path``, open for writing: created beside it and renamed over it at
+    once (a link at ``path`` is replaced, not followed), so what is written shows at ``path``."""
+    path = Path(path)
+    fd, tmp = _new_beside(path)
+    try:
+        os.replace(tmp, path)
+        return os.fdopen(fd, mode, **kwargs)
+    except BaseException:
+        os.close(fd)
+        with contextlib.suppress(OSError):
+            os.unlink(tmp)
+        raise
