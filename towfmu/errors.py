@@ -8,6 +8,7 @@ from __future__ import annotations
 
 __all__ = [
     "ClusterError",
+    "ClusterLost",
     "FieldError",
     "FmuCallError",
     "FmuMismatchError",
@@ -129,5 +130,30 @@ class Interrupted(TowfmuError):
         return f"interrupted at {at}{during}"
 
 
+class ClusterLost(Interrupted):
+    """The cluster a study ran on went away mid-run (the Dask scheduler died): the study stops like
+    an interrupted one, keeping the tasks done (``partial``), but exits 1 (``exit_status``) with one
+    line ``error: <reason>; <what was kept>``."""
+
+    exit_status = 1
+
+    def __init__(self, reason: str, where: str = "") -> None:
+        self.reason = reason
+        super().__init__(0, None, where)
+
+    def __reduce__(self):
+        return (type(self), (self.reason, self.where))
+
+    def describe(self) -> str:
+        kept = f"; {self.summary}" if getattr(self, "summary", "") else ""
+        return f"error: {self.reason}{kept}"
+
+
 class MissingDependencyError(FieldError):
-    """An option needs an optional dependency that is not installed; ``reason`` names the extra."""
+    """An option needs an optional dependency that is not installed; ``reason`` names the extra.
+    A reason that starts with "needs" reads on from the field: ``--dask needs distributed: ...``."""
+
+    def __str__(self) -> str:
+        if self.reason.startswith("needs "):
+            return f"{self.field} {self.reason}"
+        return super().__str__()

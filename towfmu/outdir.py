@@ -5,7 +5,7 @@
   limit-cycle, uncertainty, design). A second one into the same folder is refused at once
   (:class:`FolderBusy`, exit 2), naming the folder and the holder's pid. The kernel drops the lock
   when the holder ends, however it ends; the file stays (removing it would let two writers lock
-  two different files).
+  two different files), unless the lock made the folder and nothing else was written there.
 - :func:`replacing`, :func:`write_text`, :func:`write_bytes`, :func:`open_in_place`: a result file
   is created new (``mkstemp``: O_CREAT | O_EXCL, never through a link) beside its final name and
   renamed over it, so a symbolic link planted at that name is replaced, never followed, and a
@@ -76,11 +76,13 @@ class FolderLock:
         self.folder = Path(folder)
         self.option = option
         self._fd: int | None = None
+        self._created = False
 
     def acquire(self) -> FolderLock:
         import fcntl
 
         try:
+            self._created = not self.folder.exists()
             self.folder.mkdir(parents=True, exist_ok=True)
             flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
             fd = os.open(self.folder / LOCK_NAME, flags, 0o644)
@@ -113,6 +115,11 @@ class FolderLock:
         if self._fd is not None:
             with contextlib.suppress(OSError):
                 os.ftruncate(self._fd, 0)
+            if self._created:  # a folder this lock made and nothing was written to: removed again
+                with contextlib.suppress(OSError):
+                    if os.listdir(self.folder) == [LOCK_NAME]:
+                        os.unlink(self.folder / LOCK_NAME)
+                        os.rmdir(self.folder)
             os.close(self._fd)  # closing drops the flock
             self._fd = None
 

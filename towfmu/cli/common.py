@@ -39,7 +39,9 @@ __all__ = [
     "EXIT_SIGTERM",
     "EXIT_STOPPED",
     "CommandParser",
+    "check_extras",
     "claim_output",
+    "command_name",
     "require_extra",
     "positive_int",
     "whole_number",
@@ -69,9 +71,13 @@ EXIT_CODES = (
 
 class CommandParser(argparse.ArgumentParser):
     """argparse for a towfmu command: one-line usage errors (exit 2) and an epilog with
-    ``examples`` (command lines) and the exit codes."""
+    ``examples`` (command lines) and the exit codes; ``extras``: the optional dependencies the
+    command needs, checked before it runs (see check_extras)."""
 
-    def __init__(self, prog: str, description: str, examples: Sequence[str] = (), **kwargs) -> None:
+    def __init__(self, prog: str, description: str, examples: Sequence[str] = (), extras: Sequence = (),
+                 **kwargs) -> None:  # fmt: skip
+        #: Optional dependencies: (module, option dest or None) pairs, checked by check_extras.
+        self.extras = tuple(extras)
         given = kwargs.pop("epilog", None)
         lines = [given, ""] if given else []
         if examples:
@@ -152,24 +158,45 @@ EXTRAS = {
 
 def require_extra(module: str, needed_by: str, field: str = "") -> None:
     """Check, before any work, that an optional dependency can be found; else raise
-    MissingDependencyError (printed as one line with the pip command, exit 2), e.g.
-    ``error: towfmu uncertainty needs SALib: pip install 'towfmu[uncertainty]'``.
-    ``field``: the option that asks for it (``--dask``), named in the line if given."""
+    MissingDependencyError, printed as one line with the pip command (exit 2):
+    ``error: towfmu uncertainty needs SALib: pip install 'towfmu[uncertainty]'``, or with
+    ``field`` (the option that asks for it): ``error: --dask needs distributed: pip install ...``."""
     from towfmu.errors import MissingDependencyError
 
-    extra = EXTRAS.get(module, module.lower())
     try:
         found = importlib.util.find_spec(module) is not None
     except (ImportError, ValueError):
         found = False
     if not found:
-        raise MissingDependencyError(field or needed_by, f"{'' if not field else needed_by + ' '}needs {module}: "
-                                     f"pip install 'towfmu[{extra}]'")  # fmt: skip
+        extra = EXTRAS.get(module, module.lower())
+        raise MissingDependencyError(field or needed_by, f"needs {module}: pip install 'towfmu[{extra}]'")
+
+
+def command_name(prog: str) -> str:
+    """``towfmu run`` for the prog ``python -m towfmu.run`` (as the user types the command)."""
+    if prog.startswith("python -m towfmu."):
+        return "towfmu " + prog.removeprefix("python -m towfmu.").replace("_", "-")
+    return prog
+
+
+def check_extras(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """The optional dependencies the parsed command needs, checked before any work: --dask needs
+    distributed, --report Jinja2, and whatever the parser lists in its ``extras``
+    ((module, option dest or None for always) pairs, e.g. uncertainty's ("SALib", "sobol"))."""
+    name = command_name(parser.prog)
+    if getattr(args, "dask", None) is not None:
+        require_extra("distributed", name, "--dask")
+    if getattr(args, "report", False):
+        require_extra("jinja2", name, "--report")
+    for module, when in getattr(parser, "extras", ()):
+        if when is None or getattr(args, when, None):
+            require_extra(module, name)
 
 
 def _interrupted(exc: Interrupted) -> int:
     print(exc.describe(), file=sys.stderr)
-    return interrupts.exit_code(exc.signum)
+    status = getattr(exc, "exit_status", None)  # a ClusterLost: a failure, not a signal
+    return int(status) if status is not None else interrupts.exit_code(exc.signum)
 
 
 def run_command(
@@ -193,15 +220,16 @@ def run_command(
         with contextlib.ExitStack() as held:  # the output folders' locks, released at the end
             _HELD.append(held)
             try:
-                return _body(args, body)
+                return _body(args, body, parser)
             finally:
                 _HELD.remove(held)
 
 
-def _body(args: argparse.Namespace, body: Callable[[argparse.Namespace], int]) -> int:
+def _body(args: argparse.Namespace, body: Callable[[argparse.Namespace], int], parser: argparse.ArgumentParser) -> int:
     """body(args) with towfmu's errors turned into one line and an exit code (see run_command)."""
     try:
         interrupts.check()
+        check_extras(parser, args)  # a missing optional dependency: one line, exit 2, before any work
         code = body(args)
         if interrupts.pending() is not None:  # a signal after the last safe point: all is written
             exc = Interrupted(interrupts.pending(), interrupts.last_time(), "after the results were written")

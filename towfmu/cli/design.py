@@ -17,7 +17,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Optional
 
-from towfmu.cli.common import EXIT_OK, CommandParser, positive_int, run_command
+from towfmu.cli.common import EXIT_OK, CommandParser, claim_output, positive_int, run_command
 
 __all__ = ["build_parser", "main", "run"]
 
@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
                 data = {**data, key: value}
     spec = parse_design_spec(data, origin=str(path), base_dir=path.parent)
     result = design_autopilot(spec)
-    out = args.out if args.out is not None else Path("results") / "design" / spec.name
+    out = claim_output(args.out if args.out is not None else Path("results") / "design" / spec.name)
     files = write_design(result, out, plot=not args.no_plot)
     if not args.quiet:
         print(summary(result))

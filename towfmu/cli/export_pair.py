@@ -51,6 +51,7 @@ def parser() -> CommandParser:
     p = CommandParser(
         "towfmu export-pair",
         __doc__,
+        extras=[("fmu_manipulation_toolbox", None)],
         examples=[
             "towfmu export-pair scenarios/unstable.json --out /tmp/unstable_pair.fmu",
             "fmpy simulate /tmp/unstable_pair.fmu --stop-time 200 --output-interval 0.01",

@@ -35,6 +35,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from towfmu.cli.common import claim_output
 from towfmu.cli.study_options import StudyArgumentParser, run_cli
 from towfmu.errors import Interrupted, ScenarioError
 from towfmu.nonlinear import (
@@ -215,8 +216,7 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
         r = limit_cycle(scenario, **options)
         files = []
         if args.out is not None:
-            args.out.mkdir(parents=True, exist_ok=True)
-            out = args.out / "motion.json"
+            out = claim_output(args.out) / "motion.json"
             doc = {
                 "scenario": r.scenario, "tc": r.tc, "initial": r.initial, "engine": r.engine,
                 "step_size": r.step_size, "segments": r.segments, "wall_time_s": r.wall_time,
@@ -240,7 +240,7 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
     edges = _list(args.edges, "--edges") if args.edges is not None else None
     from towfmu.studies.executors import make_executor
 
-    out_dir = args.out if args.out is not None else Path("results") / "limit_cycle" / scenario.name
+    out_dir = claim_output(args.out if args.out is not None else Path("results") / "limit_cycle" / scenario.name)
     with make_executor(workers=workers, progress=not args.quiet) as ex:
         try:
             d = hopf_diagram(scenario, tcs, initial_amplitudes=starts, executor=ex, edges=edges,

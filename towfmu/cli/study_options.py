@@ -36,8 +36,10 @@ def add_execution_options(p: argparse.ArgumentParser) -> None:
 
 
 def output_dir(args: argparse.Namespace, name: str) -> Path:
-    """--out, or results/studies/<name>/."""
-    return args.out if args.out is not None else Path("results") / "studies" / name
+    """--out, or results/studies/<name>/, locked for this command (one writer per folder)."""
+    from towfmu.cli.common import claim_output
+
+    return claim_output(args.out if args.out is not None else Path("results") / "studies" / name)
 
 
 def executor_from_args(args: argparse.Namespace) -> Any:

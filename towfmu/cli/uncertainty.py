@@ -17,8 +17,8 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Optional
 
-from towfmu.cli.common import EXIT_OK, CommandParser, run_command, whole_number
-from towfmu.errors import FmuMissingError, ScenarioError
+from towfmu.cli.common import EXIT_OK, CommandParser, claim_output, run_command, whole_number
+from towfmu.errors import ClusterError, ScenarioError
 
 __all__ = ["build_parser", "main"]
 
@@ -40,6 +40,7 @@ def build_parser() -> CommandParser:
             "the figures and optionally a probability map and report.html.",
             width=88,
         ),
+        extras=[("SALib", "sobol")],  # the Sobol indices (--sobol 0 skips them)
         examples=[
             "towfmu uncertainty scenarios/stable.json --spread 20%",
             "towfmu uncertainty scenarios/stable.json --spec my_spreads.json --region length --report",
@@ -114,13 +115,13 @@ def _body(args: argparse.Namespace) -> int:
     spec = load_uncertainty_spec(args.spec if args.spec is not None else {}, **overrides)
     if args.sobol and args.sobol & (args.sobol - 1):
         raise ScenarioError("--sobol", f"must be a power of 2, got {args.sobol}")
-    out: Path = args.out if args.out is not None else Path("results") / "uncertainty" / scenario.name
+    out: Path = claim_output(args.out if args.out is not None else Path("results") / "uncertainty" / scenario.name)
     from towfmu.studies.executors import make_executor
 
     try:
         executor = make_executor(workers=args.workers, dask=args.dask, progress=not args.quiet)
     except (OSError, TimeoutError, ValueError) as exc:
-        raise FmuMissingError(f"--dask: cannot connect to {args.dask} ({exc})") from None
+        raise ClusterError(f"--dask: cannot connect to {args.dask} ({exc})") from None
     out.mkdir(parents=True, exist_ok=True)
     path = out / "uncertainty.json"
 

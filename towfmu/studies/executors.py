@@ -15,6 +15,7 @@ order of the tasks and shows a tqdm progress bar (on stderr, when it is a termin
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import sys
@@ -26,7 +27,7 @@ from types import TracebackType
 from typing import Any, Optional, TextIO, TypeVar
 
 import towfmu.interrupts as interrupts
-from towfmu.errors import Interrupted, MissingDependencyError
+from towfmu.errors import ClusterLost, Interrupted, MissingDependencyError
 
 __all__ = ["DaskExecutor", "Executor", "InlineExecutor", "ProcessExecutor", "make_executor"]
 
@@ -184,7 +185,10 @@ class DaskExecutor(Executor):
         self.description = f"dask {self.client.scheduler.address}"
 
     def map(self, fn: Callable[..., R], tasks: Sequence[tuple], desc: str = "tasks") -> list[R]:
+        from concurrent.futures import CancelledError
+
         from distributed import as_completed as dask_completed
+        from distributed.comm.core import CommClosedError
 
         if not tasks:
             return []
@@ -193,12 +197,19 @@ class DaskExecutor(Executor):
         out: list[Any] = [None] * len(tasks)
         with _bar(len(tasks), desc, self.progress, self.stream) as bar:
             try:
-                for fut in dask_completed(futures, loop=self.client.loop):
-                    _check(out, desc)
-                    out[index[fut.key]] = fut.result()
-                    bar.update(1)
+                try:
+                    for fut in dask_completed(futures, loop=self.client.loop):
+                        _check(out, desc)
+                        out[index[fut.key]] = fut.result()
+                        bar.update(1)
+                except (CancelledError, CommClosedError) as exc:  # the scheduler went away
+                    done = sum(r is not None for r in out)
+                    lost = ClusterLost(f"the Dask scheduler {self.description.removeprefix('dask ')} was lost "
+                                       f"after {done} of {len(out)} tasks ({type(exc).__name__})", desc)  # fmt: skip
+                    raise lost from None
             except BaseException as exc:
-                self.client.cancel(futures)
+                with contextlib.suppress(Exception):
+                    self.client.cancel(futures)
                 if isinstance(exc, Interrupted):
                     exc.partial = out
                 raise
