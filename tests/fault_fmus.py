@@ -9,6 +9,8 @@ fault patched into the start of its ``do_step``:
 - ``nan``: from ``at`` on the FMU's outputs are NaN (the Towline's length is set to NaN, the
   Controller's gains, a hull's state y);
 - ``hang``: a step that never ends once ``current_time >= at``;
+- ``sleep``: a step that sleeps for an hour once ``current_time >= at`` (``time.sleep``: a hung
+  FMU that waits, as on a lock or a socket, rather than computes);
 - ``fail``: ``do_step`` returns False (fmi2Discard/fmi2Error with a log message) from ``at`` on;
 - ``error``: a fault the FMU answers with fmi2Error (towfmu.fmu.faults' guarded "raise"),
   else ``fail``.
@@ -23,7 +25,7 @@ from pathlib import Path
 from towfmu.fmu.build import build_fmu
 from towfmu.fmu.catalog import FMUS
 
-FAULTS = ("raise", "nan", "hang", "fail")
+FAULTS = ("raise", "nan", "hang", "sleep", "fail")
 
 _NAN_LINES = {
     "Towline": "self.model.length = float('nan')",
@@ -48,9 +50,38 @@ def _fault_lines(identifier: str, fault: str, at: float) -> list[str]:
     return [cond] + [f"    {line}" for line in body]
 
 
+#: "sleep": the FMU's step (its FmiCore's, which the slave's do_step calls) sleeps from t >= at.
+_SLEEP_INJECTION = """
+
+# --- fault injected by tests/fault_fmus.py: a step that sleeps an hour from t >= {at!r} ---
+_towfmu_real_init = {cls}.__init__
+
+
+def _towfmu_sleepy_init(self, **kwargs):
+    _towfmu_real_init(self, **kwargs)
+    core = self.fmi_core
+    step = core._step
+
+    def sleepy_step(h):
+        if core.time >= {at!r}:
+            import time
+
+            time.sleep(3600.0)
+        return step(h)
+
+    core._step = sleepy_step
+
+
+{cls}.__init__ = _towfmu_sleepy_init
+"""
+
+
 def patched_script(identifier: str, fault: str, at: float) -> str:
-    """The text of the FMU's real script with the fault at the start of do_step."""
+    """The text of the FMU's real script with the fault at the start of do_step ("sleep": in the
+    step its do_step runs)."""
     text = FMUS[identifier].script.read_text(encoding="utf-8")
+    if fault == "sleep":
+        return text + _SLEEP_INJECTION.format(at=float(at), cls=identifier)
     marker = "    def do_step(self, current_time, step_size):\n"
     if marker not in text:
         raise RuntimeError(f"{identifier}: no do_step to patch")

@@ -27,6 +27,8 @@ from pathlib import Path
 from typing import Any, Callable, Optional, Union
 
 from towfmu.errors import ScenarioError
+from towfmu.interrupts import DEFAULT_STEP_TIMEOUT
+from towfmu.names import KEEP_ROWS
 from towfmu.scenario import Scenario, parse_scenario, read_scenario_json, scenario_to_dict
 
 __all__ = [
@@ -163,6 +165,8 @@ def simulate(
     *,
     fmu_dir: Optional[Union[str, Path]] = None,
     progress: Optional[Callable[[float, float], None]] = None,
+    keep: Optional[int] = KEEP_ROWS,
+    step_timeout: Optional[float] = DEFAULT_STEP_TIMEOUT,
     **overrides: Any,
 ):
     """Run a scenario in one engine and return its time series.
@@ -179,6 +183,15 @@ def simulate(
         Where the built FMUs are (default: :func:`towfmu.fmu.catalog.default_fmu_dir`).
     progress : callable(t_done, t_stop), optional
         Called by the master as the run goes.
+    keep : int or None
+        The master: the most output rows the result keeps in memory (default
+        :data:`towfmu.names.KEEP_ROWS`, 20,000, as the command line; a longer run's rows are
+        thinned evenly, the first and the last kept; ``result.extras["rows"]`` counts them all).
+        None keeps every row (about 96 bytes a row).
+    step_timeout : float or None
+        The master: the longest one macro step may take [s] (default 60, as ``towfmu run
+        --step-timeout``; None or 0: no limit); a longer step stops the run as an FMU failure
+        (``completed`` False, ``message`` naming the FMU and the time, the rows so far kept).
     **overrides
         As :func:`load_scenario` (``stop_time=20``, ``master="gauss-seidel"``, ...).
 
@@ -193,7 +206,10 @@ def simulate(
     if engine == "master":
         from towfmu.engines.master import simulate_scenario
 
-        return simulate_scenario(sc, fmu_dir=_path(fmu_dir), progress=progress)
+        if keep is not None and (isinstance(keep, bool) or int(keep) != keep or keep < 4):
+            raise ScenarioError("keep", f"must be a whole number >= 4 or None, got {keep!r}")
+        return simulate_scenario(sc, fmu_dir=_path(fmu_dir), progress=progress, max_rows=keep,
+                                 step_timeout=step_timeout or None)  # fmt: skip
     if engine == "reference":
         from towfmu.engines.reference import solve_reference
 

@@ -7,7 +7,15 @@ per-hull names ``v, r, psi, y``.
 
 from __future__ import annotations
 
-__all__ = ["GAIN_NAMES", "MASTER_NAMES", "SIGNAL_NAMES", "STATE_NAMES", "STATE_ORDER", "UNCONTROLLED_STATE_ORDER"]
+__all__ = [
+    "GAIN_NAMES",
+    "KEEP_ROWS",
+    "MASTER_NAMES",
+    "SIGNAL_NAMES",
+    "STATE_NAMES",
+    "STATE_ORDER",
+    "UNCONTROLLED_STATE_ORDER",
+]
 
 #: The thesis' state order of the 8x8 linear model (Appendix H), of the extractor's Jacobian and of
 #: the monolithic reference ODE.
@@ -22,3 +30,7 @@ SIGNAL_NAMES = (*STATE_NAMES, "delta", "gamma")
 GAIN_NAMES = ("k_psi", "k_v", "k_r", "k_y")
 #: The co-simulation master algorithms (:mod:`towfmu.master.algorithms`); the first is the default.
 MASTER_NAMES = ("second-order", "gauss-seidel", "jacobi", "predictor-corrector")
+#: Output rows a run keeps in memory for its result (the command line's plots and summary, the API's
+#: ``towfmu.simulate(keep=...)``); beyond that the rows are thinned evenly (TimeSeriesRecorder); the
+#: CSV a command writes has every row.
+KEEP_ROWS = 20_000

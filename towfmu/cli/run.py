@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -41,6 +42,8 @@ from towfmu.cli.common import (
 )
 from towfmu.errors import FieldError, FmuMissingError, Interrupted, ScenarioError, TowfmuError
 from towfmu.fmu.catalog import build_command, default_fmu_dir
+from towfmu.interrupts import DEFAULT_STEP_TIMEOUT
+from towfmu.names import KEEP_ROWS
 from towfmu.scenario import (
     MASTERS,
     Scenario,
@@ -60,7 +63,7 @@ EXIT_USAGE = EXIT_BAD_INPUT
 EXIT_INTERRUPTED = EXIT_SIGINT
 #: Output rows a run keeps in memory for the plots and the summary (the CSV has every row):
 #: beyond that the buffer is thinned evenly (towfmu.master.observers.TimeSeriesRecorder).
-MAX_ROWS_IN_MEMORY = 20_000
+MAX_ROWS_IN_MEMORY = KEEP_ROWS
 #: The choices of --linearize (towfmu.linear.stability.LINEARIZE_CHOICES, not imported here:
 #: the parser must come up before numpy is loaded).
 LINEARIZE_CHOICES = ("cosim", "analytic", "both")
@@ -130,11 +133,27 @@ def build_parser() -> argparse.ArgumentParser:
     )  # fmt: skip
     p.add_argument("--no-linearize", action="store_true", help="skip the linearisation and stability verdict")
     p.add_argument(
+        "--step-timeout", metavar="SECONDS", type=_step_timeout, default=DEFAULT_STEP_TIMEOUT,
+        help=f"the longest one macro step may take (default {DEFAULT_STEP_TIMEOUT:g} s; 0: no limit): a longer step "
+        "stops the run as an FMU failure (exit 1), naming the FMU and the time, the rows so far kept",
+    )  # fmt: skip
+    p.add_argument(
         "--report", action="store_true",
         help="also write DIR/report.html: one self-contained page (scenario, verdict and margins in words, "
         "eigenvalues, sensitivity ranking, time series, stability region), opens with no network",
     )  # fmt: skip
     return p
+
+
+def _step_timeout(text: str) -> float:
+    """--step-timeout: seconds >= 0 (0: no watchdog)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number of seconds, got {text!r}") from None
+    if not (value >= 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a finite number of seconds >= 0, got {text}")
+    return value
 
 
 def load_with_overrides(path: str | Path, args: argparse.Namespace) -> Scenario:
@@ -332,7 +351,7 @@ def _run(args: argparse.Namespace) -> int:
         with ProgressBar(sim.stop_time, enabled=not args.quiet, desc=scenario.name) as bar:
             result = simulate(
                 scenario, progress=bar, algorithm=sim.master, observers=[stream], max_rows=MAX_ROWS_IN_MEMORY,
-                **_system_options(args),
+                step_timeout=args.step_timeout or None, **_system_options(args),
             )  # fmt: skip
     except FmuMissingError as exc:
         hint = "" if "build" in str(exc) else f" (run {build_command()} to build the FMUs)"

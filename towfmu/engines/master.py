@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Callable, Optional, Sequence
 
 from towfmu.errors import ScenarioError
+from towfmu.interrupts import DEFAULT_STEP_TIMEOUT
 from towfmu.master import SimulationResult, simulate
 from towfmu.master.observers import Observer
 from towfmu.scenario import Scenario
@@ -23,12 +24,14 @@ def simulate_scenario(
     system: Optional[SystemDescription] = None,
     observers: Sequence[Observer] = (),
     max_rows: Optional[int] = None,
+    step_timeout: Optional[float] = DEFAULT_STEP_TIMEOUT,
 ) -> SimulationResult:
     """Co-simulate a scenario with its master algorithm (or `algorithm`), its step (or
     `step_size`) and its output interval (or `output_interval`), which must be a whole
     number of steps. `system` (default towing_pair(scenario)) is what runs, e.g. the
     one read from an SSP package. `observers` see every output row as it is made (e.g.
-    towfmu.output.stream.CsvStream); `max_rows` bounds the rows the result keeps in memory."""
+    towfmu.output.stream.CsvStream); `max_rows` bounds the rows the result keeps in memory;
+    `step_timeout` [s] the step watchdog (a longer macro step stops the run as an FMU failure)."""
     sim = scenario.simulation
     h = step_size or sim.step_size
     interval = output_interval or sim.output_interval
@@ -45,4 +48,5 @@ def simulate_scenario(
         progress=progress,
         observers=observers,
         max_rows=max_rows,
+        step_timeout=step_timeout,
     )

@@ -17,7 +17,7 @@ from typing import Callable, Dict, List, Mapping, Optional, Sequence
 import numpy as np
 
 import towfmu.interrupts as interrupts
-from towfmu.errors import FmuCallError, SimulationError
+from towfmu.errors import FmuCallError, SimulationError, StepTimeout
 from towfmu.fmu.catalog import fmu_path
 from towfmu.master import hotloop
 from towfmu.master.algorithms import Algorithm, make_algorithm
@@ -114,6 +114,7 @@ class Execution:
         progress: Optional[Callable[[float, float], None]] = None,
         max_rows: Optional[int] = None,
         compiled: Optional[bool] = None,
+        step_timeout: Optional[float] = interrupts.DEFAULT_STEP_TIMEOUT,
     ) -> SimulationResult:
         """Step from the current time to stop_time with a fixed step; the instances must be
         initialised. Never raises for an FMU failure, a guard or a signal: the result says
@@ -125,7 +126,11 @@ class Execution:
         compiled: run the macro steps in the compiled hot loop (towfmu.master.hotloop; the
         same numbers, messages and stops as the Python loop, bit for bit); None (default):
         when it is available and the algorithm has a program, else the Python loop; False:
-        the Python loop. result.extras["loop"] says which ran."""
+        the Python loop. result.extras["loop"] says which ran.
+
+        step_timeout [s]: the step watchdog (towfmu.interrupts.step_watchdog; None or 0: none):
+        a macro step that takes longer stops the run as an FMU failure (completed=False, the
+        message names the FMU and the time, the rows up to the last completed step kept)."""
         algo = make_algorithm(algorithm) if isinstance(algorithm, str) else algorithm
         c = self.coupling
         algo.requirements(c)
@@ -160,10 +165,13 @@ class Execution:
         k = 0
         if guard is not None:
             completed, message = False, guard
-        elif program is None:
-            k, t, completed, message, failure = self._loop_python(algo, obs, t0, step_size, n_steps)
         else:
-            k, t, completed, message, failure = self._loop_compiled(program, obs, t0, step_size, n_steps)
+            interrupts.PROGRESS.value = 0
+            with interrupts.step_watchdog(step_timeout):
+                if program is None:
+                    k, t, completed, message, failure = self._loop_python(algo, obs, t0, step_size, n_steps)
+                else:
+                    k, t, completed, message, failure = self._loop_compiled(program, obs, t0, step_size, n_steps)
         signum = interrupts.pending()
         if signum is not None and completed and k < n_steps:
             completed = False
@@ -211,6 +219,7 @@ class Execution:
         violated = c.violated_guard
         pending = interrupts.pending
         note_time = interrupts.note_time  # for the message of a forced exit (an FMU hangs)
+        progress = interrupts.PROGRESS  # for the step watchdog
         completed, message, failure = True, "completed", None
         t = t0
         k = 0
@@ -220,6 +229,7 @@ class Execution:
                     k -= 1
                     break
                 step(c, t, step_size)
+                progress.value = k
                 t = t0 + k * step_size
                 note_time(t)
                 for o in obs:
@@ -233,7 +243,11 @@ class Execution:
             if exc.time is None:
                 exc.time = t
             completed = False
-            message = f"{exc.describe()} (in the step from t = {t:.6g} to {t + step_size:.6g})"
+            message = _failure_message(exc, t, step_size)
+        except StepTimeout:  # the watchdog fired in the master's own code, after a step too long
+            k = int(progress.value)
+            t = t0 + k * step_size
+            completed, message = False, _timeout_message(None, t, step_size)
         return k, t, completed, message, failure
 
     def _loop_compiled(self, program, obs, t0: float, step_size: float, n_steps: int):
@@ -250,7 +264,7 @@ class Execution:
                 break
             nxt = min([((k // iv) + 1) * iv for _o, iv in intervals] + [n_steps])
             try:
-                k, reason, _g = program.run(t0, step_size, k, nxt, interrupts.FLAG)
+                k, reason, _g = program.run(t0, step_size, k, nxt, interrupts.FLAG, interrupts.PROGRESS)
             except FmuCallError as exc:
                 k = int(program.out[0])  # the last completed step
                 t = t0 + k * step_size if k else t0
@@ -258,7 +272,12 @@ class Execution:
                 if exc.time is None:
                     exc.time = t
                 completed = False
-                message = f"{exc.describe()} (in the step from t = {t:.6g} to {t + step_size:.6g})"
+                message = _failure_message(exc, t, step_size)
+                break
+            except StepTimeout:  # the watchdog fired in the master's own code, after a step too long
+                k = int(interrupts.PROGRESS.value)
+                t = t0 + k * step_size if k else t0
+                completed, message = False, _timeout_message(None, t, step_size)
                 break
             t = t0 + k * step_size if k else t0
             interrupts.note_time(t)
@@ -286,6 +305,20 @@ class Execution:
         return f"{guard} at t = {t:.6g}"
 
 
+def _timeout_message(exc: Optional[FmuCallError], t: float, h: float) -> str:
+    """The stop message of a step the watchdog ended: the FMU (if known) and the time."""
+    limit = interrupts.step_timed_out() or interrupts.DEFAULT_STEP_TIMEOUT
+    who = "a macro step" if exc is None else f"FMU {exc.instance!r} ({exc.fmu}) did not finish its step: it"
+    return f"{who} took longer than {limit:g} s (the step watchdog, --step-timeout) in the step from t = {t:.6g} to {t + h:.6g}"
+
+
+def _failure_message(exc: FmuCallError, t: float, h: float) -> str:
+    """The stop message of a failed FMI call (the watchdog's, if it made the call fail)."""
+    if interrupts.step_timed_out() is not None:
+        return _timeout_message(exc, t, h)
+    return f"{exc.describe()} (in the step from t = {t:.6g} to {t + h:.6g})"
+
+
 def simulate(
     system: SystemDescription,
     stop_time: float,
@@ -296,8 +329,10 @@ def simulate(
     progress: Optional[Callable[[float, float], None]] = None,
     observers: Sequence[Observer] = (),
     max_rows: Optional[int] = None,
+    step_timeout: Optional[float] = interrupts.DEFAULT_STEP_TIMEOUT,
 ) -> SimulationResult:
     """Instantiate, initialise, run and free a system in one call (see Execution.run)."""
     with Execution(system, fmu_dir) as ex:
         ex.initialize()
-        return ex.run(stop_time, step_size, algorithm, output_every, observers, progress, max_rows)
+        return ex.run(stop_time, step_size, algorithm, output_every, observers, progress, max_rows,
+                      step_timeout=step_timeout)  # fmt: skip
