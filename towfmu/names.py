@@ -7,10 +7,14 @@ per-hull names ``v, r, psi, y``.
 
 from __future__ import annotations
 
+import re
+
 __all__ = [
     "GAIN_NAMES",
     "KEEP_ROWS",
     "MASTER_NAMES",
+    "MAX_NAME_LENGTH",
+    "name_problem",
     "SIGNAL_NAMES",
     "STATE_NAMES",
     "STATE_ORDER",
@@ -34,3 +38,17 @@ MASTER_NAMES = ("second-order", "gauss-seidel", "jacobi", "predictor-corrector")
 #: ``towfmu.simulate(keep=...)``); beyond that the rows are thinned evenly (TimeSeriesRecorder); the
 #: CSV a command writes has every row.
 KEEP_ROWS = 20_000
+#: The longest name of a scenario or a study: it names an output folder (file names stop at 255 bytes).
+MAX_NAME_LENGTH = 100
+_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+def name_problem(name: object) -> str | None:
+    """Why ``name`` cannot name a scenario or a study (and so an output folder), or None: it must be
+    a string of letters, digits, '.', '_' or '-', the first a letter or digit, matched in full (no
+    trailing newline), at most MAX_NAME_LENGTH characters."""
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+        return f"{name!r} must be letters, digits, '.', '_' or '-' (it names the output directory)"
+    if len(name) > MAX_NAME_LENGTH:
+        return f"{len(name)} characters is too long (at most {MAX_NAME_LENGTH}: it names the output directory)"
+    return None

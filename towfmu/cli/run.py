@@ -359,7 +359,7 @@ def _run(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise OutputError(f"cannot write the results to {out_dir}: {exc.strerror or exc}") from None
     finally:
-        stream.close()
+        _write(stream.close, out_dir)  # its last rows may not fit either (a full disk): name the folder
     if stream.rows_written == 0 and len(result.time):  # a master that does not call observers
         from towfmu.output.results import write_timeseries_csv
 

@@ -50,7 +50,6 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -58,7 +57,7 @@ from typing import Any
 
 from towfmu.control.gains import pole_placement_gains
 from towfmu.errors import ScenarioError
-from towfmu.names import GAIN_NAMES, MASTER_NAMES, STATE_NAMES
+from towfmu.names import GAIN_NAMES, MASTER_NAMES, STATE_NAMES, name_problem
 from towfmu.physics.equations import hull_coefficients, towline_sin_gamma
 from towfmu.physics.ships import (
     HULL_COEFFICIENT_NAMES,
@@ -104,7 +103,6 @@ ATTACHMENT_RANGE = (0.0, 1.0)
 
 _REQUIRED_HULL = tuple(n for n in HULL_COEFFICIENT_NAMES if n != "u")
 _SHIP_KEYS = (*HULL_COEFFICIENT_NAMES, *RUDDER_COEFFICIENT_NAMES, "name", "base")
-_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
 
 # --------------------------------------------------------------------------- dataclasses
@@ -507,10 +505,9 @@ def parse_scenario(data: Any, origin: str = "<dict>") -> Scenario:
         name = Path(origin).stem
     else:
         raise ScenarioError("name", "missing")
-    if not _NAME_RE.match(name):
-        raise ScenarioError(
-            "name", f"{name!r} must be letters, digits, '.', '_' or '-' (it names the output directory)"
-        )
+    problem = name_problem(name)
+    if problem is not None:
+        raise ScenarioError("name", problem)
     description = obj.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError("description", f"expected a string, got {_type_name(description)}")

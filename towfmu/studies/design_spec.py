@@ -37,7 +37,6 @@ from __future__ import annotations
 
 import copy
 import dataclasses
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -47,6 +46,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from towfmu.errors import ScenarioError
+from towfmu.names import name_problem
 from towfmu.scenario import ATTACHMENT_RANGE, Scenario, parse_scenario, read_scenario_json
 from towfmu.scenario.validation import check_object, number, type_name
 from towfmu.studies.spec import base_scenario_dict
@@ -73,7 +73,6 @@ ENVELOPE_PARAMETERS = ("tension", "length", "attachment_leading", "attachment_tr
 UNCERTAIN_COEFFICIENTS = ("Yv", "Yr", "Nv", "Nr", "Yvdot", "Yrdot", "Nvdot", "Nrdot", "Ydelta", "Ndelta")
 #: The largest grid and sample count accepted (catches a mistyped number).
 MAX_PLANTS = 2_000_000
-_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 _TOP_KEYS = ("name", "description", "base", "envelope", "effort", "leading_decay", "grid", "starts", "candidates",
              "seed")  # fmt: skip
 _DEFAULT_SHIPS = {"leading": "SLICE", "trailing": "Kaimalino"}
@@ -286,8 +285,8 @@ def parse_design_spec(data: Any, origin: str = "<dict>", base_dir: Optional[Path
     obj = check_object(data, "", _TOP_KEYS, root="spec")
     if "name" in obj:
         name = obj["name"]
-        if not isinstance(name, str) or not _NAME_RE.match(name):
-            raise ScenarioError("name", f"{name!r} must be letters, digits, '.', '_' or '-' (it names the output)")
+        if name_problem(name) is not None:
+            raise ScenarioError("name", name_problem(name))
     else:
         name = Path(origin).stem if not origin.startswith("<") else "design"
     description = obj.get("description", "")

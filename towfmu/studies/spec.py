@@ -41,7 +41,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import math
-import re
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from itertools import product
@@ -52,6 +51,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from towfmu.errors import ScenarioError
+from towfmu.names import name_problem
 from towfmu.scenario import Scenario, check_gains, parse_scenario, read_scenario_json, resolve_spec_path
 from towfmu.scenario.validation import check_object
 from towfmu.scenario.validation import number as _number
@@ -80,7 +80,6 @@ MAX_EVALUATIONS = 20_000_000
 #: Decimals kept on range values (so that 0.1 + 7*0.01 prints as 0.17).
 RANGE_DECIMALS = 12
 
-_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 _AXIS_KEYS = ("parameter", "values", "start", "stop", "step", "num")
 _COMMON_KEYS = ("study", "name", "description", "base", "fixed", "method", "extraction")
 _SWEEP_KEYS = (*_COMMON_KEYS, "vary", "series")
@@ -443,8 +442,8 @@ def parse_spec(data: Any, origin: str = "<dict>", kind: Optional[str] = None,
 
     if "name" in obj:
         name = obj["name"]
-        if not isinstance(name, str) or not _NAME_RE.match(name):
-            raise ScenarioError("name", f"{name!r} must be letters, digits, '.', '_' or '-' (it names the output)")
+        if name_problem(name) is not None:
+            raise ScenarioError("name", name_problem(name))
     elif not origin.startswith("<"):
         name = Path(origin).stem
     else:
