@@ -55,6 +55,8 @@ class Component:
 SOURCE_CAUSALITIES = ("output",)
 TARGET_CAUSALITIES = ("input",)
 PARAMETER_CAUSALITIES = ("parameter", "input")
+#: Slot.variables' entry for a variable the system uses in ways no causality allows.
+CONFLICT = "conflicting uses:"
 
 
 @dataclass(frozen=True)
@@ -128,8 +130,8 @@ class SystemDescription:
             allowed = [a for a in sets if a]
             common = set(allowed[0]).intersection(*allowed[1:]) if allowed else set()
             variables[var] = tuple(sorted(common)) if allowed else ()
-            if allowed and not common:  # contradictory uses: name them all
-                variables[var] = tuple(sorted(set().union(*allowed)))
+            if allowed and not common:  # contradictory uses (an input fed and read as an output): none fits
+                variables[var] = (f"{CONFLICT} {' and '.join(sorted(set().union(*allowed)))}",)
         return Slot(instance, comp.fmu, comp.guid, variables)
 
     def validate(self) -> None:

@@ -82,8 +82,8 @@ def run(args: argparse.Namespace) -> int:
             if value is not None:
                 data = {**data, key: value}
     spec = parse_design_spec(data, origin=str(path), base_dir=path.parent)
-    result = design_autopilot(spec)
     out = claim_output(args.out if args.out is not None else Path("results") / "design" / spec.name)
+    result = design_autopilot(spec)
     files = write_design(result, out, plot=not args.no_plot)
     if not args.quiet:
         print(summary(result))

@@ -213,10 +213,11 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
         for opt in ("starts", "edges"):
             if getattr(args, opt) is not None:
                 raise ScenarioError(f"--{opt}", "only with --tc")
+        folder = claim_output(args.out) if args.out is not None else None  # one writer per folder, before the work
         r = limit_cycle(scenario, **options)
         files = []
-        if args.out is not None:
-            out = claim_output(args.out) / "motion.json"
+        if folder is not None:
+            out = folder / "motion.json"
             doc = {
                 "scenario": r.scenario, "tc": r.tc, "initial": r.initial, "engine": r.engine,
                 "step_size": r.step_size, "segments": r.segments, "wall_time_s": r.wall_time,

@@ -144,8 +144,9 @@ def check_slot(slot, path: Path, directory: str, md, guids: Optional[Dict[str, s
         if v.type != "Real":
             raise FmuMismatchError(f"{where}: variable {name!r} is {v.type}, not Real")
         if allowed and v.causality not in allowed:
+            a = "an" if v.causality[:1] in "aeiou" else "a"
             raise FmuMismatchError(
-                f"{where}: variable {name!r} is a {v.causality}, the slot needs {' or '.join(allowed)}"
+                f"{where}: variable {name!r} is {a} {v.causality}, the slot needs {' or '.join(allowed)}"
             )
     if own:
         return None
