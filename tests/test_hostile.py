@@ -526,7 +526,7 @@ def test_run_step_timeout_on_the_command_line(sleepy_fmus, tmp_path):
     assert run.returncode == 1 and len(lines) == 1, run.stderr
     assert "FMU 'trailing' (TrailingHull.fmu)" in lines[0] and "--step-timeout" in lines[0] and "t = 2" in lines[0]
     t = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1, usecols=0)
-    assert t[-1] == pytest.approx(2.0) and t.size == 201  # the rows so far kept
+    assert t[-1] == pytest.approx(2.0) and t.size == 21  # the rows so far kept (every 0.1)
     bad = _towfmu("run", "stable", "--step-timeout", "-1", env=_env(tmp_path))
     assert bad.returncode == 2 and bad.stderr.startswith("error: argument --step-timeout")
 
@@ -537,9 +537,15 @@ def test_the_api_step_timeout_and_keep(sleepy_fmus, fmu_dir):
 
     r = towfmu.simulate("stable", fmu_dir=sleepy_fmus, step_timeout=0.5, stop_time=10)
     assert not r.completed and "TrailingHull.fmu" in r.message and r.time[-1] == pytest.approx(2.0)
+    every = towfmu.simulate("stable", fmu_dir=fmu_dir, keep=None)  # 2001 rows, all kept
     r = towfmu.simulate("stable", fmu_dir=fmu_dir, keep=100)
-    assert 50 <= r.time.size <= 100 and r.extras["rows"] == 20001 and r.time[-1] == pytest.approx(200.0)
-    assert KEEP_ROWS == 20_000 and towfmu.simulate("stable", fmu_dir=fmu_dir).time.size <= KEEP_ROWS
+    assert 50 <= r.time.size <= 100 and r.extras["rows"] == every.time.size == 2001
+    kept = np.searchsorted(every.time, r.time)  # the kept rows are rows of the full run, first and last among them
+    np.testing.assert_array_equal(every.time[kept], r.time)
+    np.testing.assert_array_equal(every["y2"][kept], r["y2"])
+    assert r.time[0] == 0.0 and r.time[-1] == every.time[-1]
+    long = towfmu.simulate("stable", fmu_dir=fmu_dir, stop_time=2500)  # 25,001 rows: the default keeps 20,000 at most
+    assert KEEP_ROWS == 20_000 and long.extras["rows"] == 25_001 and 10_000 <= long.time.size <= KEEP_ROWS
     with pytest.raises(towfmu.ScenarioError, match="keep"):
         towfmu.simulate("stable", fmu_dir=fmu_dir, keep=2)
 
