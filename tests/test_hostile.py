@@ -10,6 +10,7 @@ FMU built from the real script with a sleep in its step (tests/fault_fmus.py).
 from __future__ import annotations
 
 import contextlib
+import csv
 import hashlib
 import json
 import os
@@ -646,13 +647,13 @@ def test_a_dying_scheduler_is_one_line_with_the_partial_table(tmp_path):
     spec = tmp_path / "slow.json"
     spec.write_text(json.dumps({
         "study": "sweep", "name": "slow", "fixed": {"tension": 0.01, "tc": 2.0, "xp1": 0.5, "xp2": 0.5},
-        "vary": {"parameter": "length", "start": 0.5, "stop": 1.5, "step": 0.05}, "method": "cosim",
+        "vary": {"parameter": "length", "start": 0.5, "stop": 2.0, "step": 0.002}, "method": "cosim",
     }))  # fmt: skip
     try:
         sweep = subprocess.Popen([sys.executable, "-m", "towfmu", "sweep", str(spec), "--dask", address, "--out",
                                   str(out), "--quiet"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                                  env={**env, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "20s"}, cwd=ROOT)  # fmt: skip
-        time.sleep(8.0)
+        time.sleep(6.0)  # connected and some 50 of 188 tasks done (the whole sweep takes about 20 s)
         scheduler.kill()
         _, err = sweep.communicate(timeout=120)
     finally:
@@ -660,8 +661,11 @@ def test_a_dying_scheduler_is_one_line_with_the_partial_table(tmp_path):
             p.kill()
             p.wait()
     lines = [line for line in err.splitlines() if line.strip()]
+    assert "Traceback" not in err, err
     if sweep.returncode == 0:
         pytest.skip("the sweep finished before the scheduler died")
     assert "Traceback" not in err and len(lines) == 1, err
     assert sweep.returncode == 1 and lines[0].startswith(f"error: the Dask scheduler {address} was lost"), err
-    assert (out / "sweep.csv").is_file()
+    kept = int(lines[0].split("; ")[1].split()[0])  # "N of 751 points kept in DIR/sweep.csv"
+    rows = list(csv.DictReader((out / "sweep.csv").read_text().splitlines()))
+    assert 0 < kept < 751 and len(rows) == kept and all(np.isfinite(float(r["degree_of_stability"])) for r in rows)

@@ -183,6 +183,7 @@ class DaskExecutor(Executor):
         else:
             self.client, self._own = Client(address, set_as_default=False), True
         self.description = f"dask {self.client.scheduler.address}"
+        self._lost = False
 
     def map(self, fn: Callable[..., R], tasks: Sequence[tuple], desc: str = "tasks") -> list[R]:
         from concurrent.futures import CancelledError
@@ -204,6 +205,7 @@ class DaskExecutor(Executor):
                         bar.update(1)
                 except (CancelledError, CommClosedError) as exc:  # the scheduler went away
                     done = sum(r is not None for r in out)
+                    self._lost = True
                     lost = ClusterLost(f"the Dask scheduler {self.description.removeprefix('dask ')} was lost "
                                        f"after {done} of {len(out)} tasks ({type(exc).__name__})", desc)  # fmt: skip
                     raise lost from None
@@ -216,8 +218,14 @@ class DaskExecutor(Executor):
         return out
 
     def close(self) -> None:
+        if self._lost:  # the scheduler is gone: closing the client only logs its failed reconnection
+            import logging
+
+            for name in ("distributed", "distributed.client", "distributed.core", "distributed.comm"):
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
         if self._own:
-            self.client.close()
+            with contextlib.suppress(Exception):
+                self.client.close()
 
 
 def make_executor(workers: Optional[int] = None, dask: Any = None, progress: bool = True,
