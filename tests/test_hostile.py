@@ -210,9 +210,9 @@ def test_the_real_archives_fit_the_limits(fmu_dir):
     assert len(archives) >= 5
     for path in archives:
         check_archive(path, nested=path.suffix == ".ssp")
-        with zipfile.ZipFile(path) as z:  # and with room to spare: 10x under every limit
+        with zipfile.ZipFile(path) as z:  # as docs/faults.md says: far under every limit
             infos = z.infolist()
-            assert len(infos) < 1000 and sum(i.file_size for i in infos) < 51 * 2**20
+            assert len(infos) < 200 and sum(i.file_size for i in infos) < 10e6
             assert max(i.file_size / max(i.compress_size, 1) for i in infos) < 20
 
 

@@ -133,6 +133,9 @@ def test_every_data_file_of_the_package_is_package_data():
         for p in package.rglob("*")
         if p.is_file() and "__pycache__" not in p.parts and p.suffix not in (".py", ".pyc")
     ]
+    # the compiled master loop is an extension module (setup.py): its source and its built library
+    # are not data
+    data = [f for f in data if f != "master/_hotloop.c" and not f.startswith("master/_hotloop.")]
     assert data, "no data files found"
     missing = [f for f in data if not any(fnmatch.fnmatchcase(f, g) for g in _package_data_globs())]
     assert not missing, f"not in [tool.setuptools.package-data]: {missing}"

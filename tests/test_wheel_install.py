@@ -149,3 +149,44 @@ def test_fmu_folder_given_and_missing(installed):
     assert missing.returncode == 1 and len(lines) == 1 and "towfmu build" in lines[0], missing.stderr
     bad = _towfmu(installed, "run", "unstabel")
     assert bad.returncode == 2 and bad.stderr.startswith("error: unstabel: no such file, nor a bundled scenario")
+
+
+def test_the_compiled_loop_is_in_the_wheel(installed):
+    """The master's C loop is an extension module of the installed package (built with the wheel),
+    imported from site-packages: nothing is compiled or cached at run time (issue 19)."""
+    code = (
+        "from towfmu.master import hotloop\nlib = hotloop.library()\n"
+        "print(lib is not None, lib.module.__file__ if lib else hotloop.unavailable_reason())\n"
+    )
+    found, where = _ok(
+        _run([installed["python"], "-c", code], cwd=installed["work"], env=installed["env"])
+    ).stdout.split(maxsplit=1)
+    assert found == "True" and "site-packages" in where and "/towfmu/master/_hotloop" in where, where
+    assert not (installed["tmp"] / "cache" / "towfmu" / "hotloop").exists()
+
+
+def test_a_wheel_built_without_a_compiler_runs_the_python_loop(installed, checkout, tmp_path):
+    """No C compiler at install time (CC is a program that fails): the install still succeeds, at
+    most one warning line from the build, and the runs give the checkout's numbers bit for bit."""
+    src = tmp_path / "src"
+    shutil.copytree(ROOT, src, symlinks=True, ignore=_NOT_SOURCES)
+    env = {**installed["env"], "CC": "false", "LDSHARED": "false"}
+    built = _run([sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(tmp_path / "dist"), str(src)],
+                 env=env)  # fmt: skip
+    _ok(built)
+    (wheel,) = (tmp_path / "dist").glob("towfmu-*.whl")
+    target = tmp_path / "site"
+    _ok(_run([installed["python"], "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(wheel)],
+             env=installed["env"]))  # fmt: skip
+    assert not list(target.glob("towfmu/master/_hotloop*"))
+    run_env = {**installed["env"], "PYTHONPATH": str(target)}
+    code = "from towfmu.master import hotloop\nprint(hotloop.library() is None, hotloop.unavailable_reason())"
+    out = _ok(_run([installed["python"], "-c", code], cwd=installed["work"], env=run_env)).stdout
+    assert out.startswith("True towfmu.master._hotloop was not built"), out
+    cmd = [installed["python"], "-m", "towfmu.run", "unstable", "--stop-time", STOP, "--no-plots", "--quiet",
+           "--no-linearize", "--out", "no_compiler"]  # fmt: skip
+    run = _ok(_run(cmd, cwd=installed["work"], env=run_env))
+    assert run.stderr == ""
+    assert (installed["work"] / "no_compiler" / "timeseries.csv").read_bytes() == (
+        checkout / "timeseries.csv"
+    ).read_bytes()

@@ -10,8 +10,8 @@ reader or an engine opens) goes through :func:`check_archive` first, and every e
 - compression ratio of a member (uncompressed / compressed size, members above 4 KiB):
   :data:`DEFAULT_MAX_RATIO` (200), ``$TOWFMU_ARCHIVE_MAX_RATIO``.
 
-towfmu's own FMUs are about 0.54 MB in 30 members, ratio at most 4; its .ssp packages and the
-whole-tow FMU about 2.8 MB, 126 members, ratio at most 12 (tests/test_hostile.py checks they fit).
+towfmu's own FMUs, .ssp packages and whole-tow FMUs are each under 10 MB, under 200 members and
+compressed less than 20 to 1 (tests/test_hostile.py checks).
 A refusal is an :class:`ArchiveError`: one line naming the archive and the member.
 
 Standard library only.
