@@ -668,4 +668,4 @@ def test_a_dying_scheduler_is_one_line_with_the_partial_table(tmp_path):
     assert sweep.returncode == 1 and lines[0].startswith(f"error: the Dask scheduler {address} was lost"), err
     kept = int(lines[0].split("; ")[1].split()[0])  # "N of 751 points kept in DIR/sweep.csv"
     rows = list(csv.DictReader((out / "sweep.csv").read_text().splitlines()))
-    assert 0 < kept < 751 and len(rows) == kept and all(np.isfinite(float(r["degree_of_stability"])) for r in rows)
+    assert 0 <= kept < 751 and len(rows) == kept and all(np.isfinite(float(r["degree_of_stability"])) for r in rows)

@@ -29,7 +29,7 @@ pytestmark = pytest.mark.skipif(
 
 #: Not in the checkout's copy that the wheel is built from (build products, caches, the environment).
 _NOT_SOURCES = shutil.ignore_patterns(
-    ".git", ".venv", "build", "dist", "fmus", "results", "*.egg-info", "__pycache__", ".*_cache", ".benchmarks"
+    ".git", ".venv", "build", "dist", "fmus", "results", "*.egg-info", "__pycache__", ".*_cache", ".benchmarks", "*.so"
 )
 
 
@@ -178,7 +178,7 @@ def test_a_wheel_built_without_a_compiler_runs_the_python_loop(installed, checko
     target = tmp_path / "site"
     _ok(_run([installed["python"], "-m", "pip", "install", "-q", "--no-deps", "--target", str(target), str(wheel)],
              env=installed["env"]))  # fmt: skip
-    assert not list(target.glob("towfmu/master/_hotloop*"))
+    assert not [p for p in target.glob("towfmu/master/_hotloop*") if p.suffix in (".so", ".pyd")]
     run_env = {**installed["env"], "PYTHONPATH": str(target)}
     code = "from towfmu.master import hotloop\nprint(hotloop.library() is None, hotloop.unavailable_reason())"
     out = _ok(_run([installed["python"], "-c", code], cwd=installed["work"], env=run_env)).stdout

@@ -3,9 +3,10 @@
 - :class:`FolderLock`: an exclusive ``fcntl.flock`` on ``<folder>/.towfmu.lock`` (holding the
   holder's pid), taken by every command that writes a results folder (run, sweep, region,
   limit-cycle, uncertainty, design). A second one into the same folder is refused at once
-  (:class:`FolderBusy`, exit 2), naming the folder and the holder's pid. The kernel drops the lock
-  when the holder ends, however it ends; the file stays (removing it would let two writers lock
-  two different files), unless the lock made the folder and nothing else was written there.
+  (:class:`FolderBusy`, exit 2), naming the folder and the holder's pid. The holder removes the
+  file as it leaves (while it still holds the lock; a newcomer's lock counts only on the file still
+  at the name), and the kernel drops the lock however the holder ends (a killed holder leaves the
+  file, unlocked: the next command takes it).
 - :func:`replacing`, :func:`write_text`, :func:`write_bytes`, :func:`open_in_place`: a result file
   is created new (``mkstemp``: O_CREAT | O_EXCL, never through a link) beside its final name and
   renamed over it, so a symbolic link planted at that name is replaced, never followed, and a
@@ -81,28 +82,42 @@ class FolderLock:
     def acquire(self) -> FolderLock:
         import fcntl
 
+        path = self.folder / LOCK_NAME
         try:
             self._created = not self.folder.exists()
             self.folder.mkdir(parents=True, exist_ok=True)
-            flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
-            fd = os.open(self.folder / LOCK_NAME, flags, 0o644)
         except OSError as exc:
-            if exc.errno == errno.ELOOP:  # a link planted at the lock's name
-                raise FolderUnwritable(
-                    f"cannot lock {self.folder}: {self.folder / LOCK_NAME} is a symbolic link"
-                ) from None
             raise FolderUnwritable(f"cannot write the results to {self.folder}: {_why(exc)}") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError as exc:
+        flags = os.O_RDWR | os.O_CREAT | getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_CLOEXEC", 0)
+        for _attempt in range(20):
             try:
-                text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+                fd = os.open(path, flags, 0o644)
+            except OSError as exc:
+                if exc.errno == errno.ELOOP:  # a link planted at the lock's name
+                    raise FolderUnwritable(f"cannot lock {self.folder}: {path} is a symbolic link") from None
+                raise FolderUnwritable(f"cannot write the results to {self.folder}: {_why(exc)}") from None
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError as exc:
+                try:
+                    text = os.pread(fd, 32, 0).decode("ascii", "replace").strip()
+                except OSError:
+                    text = ""
+                os.close(fd)
+                if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
+                    raise FolderBusy(self.folder, int(text) if text.isdigit() else None, self.option) from None
+                raise FolderUnwritable(f"cannot lock {self.folder}: {_why(exc)}") from None
+            # the holder before us removes the file as it leaves: the lock counts only on the file
+            # that is still at the name
+            try:
+                same = os.path.samestat(os.fstat(fd), os.stat(path, follow_symlinks=False))
             except OSError:
-                text = ""
+                same = False
+            if same:
+                break
             os.close(fd)
-            if exc.errno in (errno.EWOULDBLOCK, errno.EAGAIN, errno.EACCES):
-                raise FolderBusy(self.folder, int(text) if text.isdigit() else None, self.option) from None
-            raise FolderUnwritable(f"cannot lock {self.folder}: {_why(exc)}") from None
+        else:
+            raise FolderUnwritable(f"cannot lock {self.folder}: {path} keeps changing")
         try:
             os.ftruncate(fd, 0)
             os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
@@ -112,16 +127,18 @@ class FolderLock:
         return self
 
     def release(self) -> None:
-        if self._fd is not None:
+        """Remove the lock file (still holding the lock, so no one else holds it) and drop the
+        lock; a folder this lock made and nothing else was written to is removed too."""
+        if self._fd is None:
+            return
+        with contextlib.suppress(OSError):
+            if os.path.samestat(os.fstat(self._fd), os.stat(self.folder / LOCK_NAME, follow_symlinks=False)):
+                os.unlink(self.folder / LOCK_NAME)
+        if self._created:
             with contextlib.suppress(OSError):
-                os.ftruncate(self._fd, 0)
-            if self._created:  # a folder this lock made and nothing was written to: removed again
-                with contextlib.suppress(OSError):
-                    if os.listdir(self.folder) == [LOCK_NAME]:
-                        os.unlink(self.folder / LOCK_NAME)
-                        os.rmdir(self.folder)
-            os.close(self._fd)  # closing drops the flock
-            self._fd = None
+                os.rmdir(self.folder)  # only if empty
+        os.close(self._fd)  # closing drops the flock
+        self._fd = None
 
     @property
     def held(self) -> bool:
