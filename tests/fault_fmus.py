@@ -11,6 +11,8 @@ fault patched into the start of its ``do_step``:
 - ``hang``: a step that never ends once ``current_time >= at``;
 - ``sleep``: a step that sleeps for an hour once ``current_time >= at`` (``time.sleep``: a hung
   FMU that waits, as on a lock or a socket, rather than computes);
+- ``stubborn``: as ``sleep``, but the step catches every exception and sleeps on (what a step
+  stuck in native code looks like to the watchdog);
 - ``fail``: ``do_step`` returns False (fmi2Discard/fmi2Error with a log message) from ``at`` on;
 - ``error``: a fault the FMU answers with fmi2Error (towfmu.fmu.faults' guarded "raise"),
   else ``fail``.
@@ -25,7 +27,7 @@ from pathlib import Path
 from towfmu.fmu.build import build_fmu
 from towfmu.fmu.catalog import FMUS
 
-FAULTS = ("raise", "nan", "hang", "sleep", "fail")
+FAULTS = ("raise", "nan", "hang", "sleep", "stubborn", "fail")
 
 _NAN_LINES = {
     "Towline": "self.model.length = float('nan')",
@@ -66,7 +68,12 @@ def _towfmu_sleepy_init(self, **kwargs):
         if core.time >= {at!r}:
             import time
 
-            time.sleep(3600.0)
+            while True:
+                try:
+                    time.sleep(3600.0)
+                except Exception:
+                    if not {stubborn!r}:
+                        raise
         return step(h)
 
     core._step = sleepy_step
@@ -80,8 +87,8 @@ def patched_script(identifier: str, fault: str, at: float) -> str:
     """The text of the FMU's real script with the fault at the start of do_step ("sleep": in the
     step its do_step runs)."""
     text = FMUS[identifier].script.read_text(encoding="utf-8")
-    if fault == "sleep":
-        return text + _SLEEP_INJECTION.format(at=float(at), cls=identifier)
+    if fault in ("sleep", "stubborn"):
+        return text + _SLEEP_INJECTION.format(at=float(at), cls=identifier, stubborn=fault == "stubborn")
     marker = "    def do_step(self, current_time, step_size):\n"
     if marker not in text:
         raise RuntimeError(f"{identifier}: no do_step to patch")

@@ -532,6 +532,42 @@ def test_run_step_timeout_on_the_command_line(sleepy_fmus, tmp_path):
     assert bad.returncode == 2 and bad.stderr.startswith("error: argument --step-timeout")
 
 
+def test_a_step_that_cannot_be_stopped_ends_the_command(fmu_dir, tmp_path):
+    """The FMU swallows the watchdog's exception and sleeps on (as native code would): one limit
+    later the command leaves at once, exit 1, one line, the CSV up to the step kept."""
+    from fault_fmus import build_fault_dir
+
+    fmus = build_fault_dir(tmp_path / "fmus", fmu_dir, "Towline", "stubborn", at=1.0)
+    out = tmp_path / "out"
+    t0 = time.monotonic()
+    run = _towfmu("run", "stable", "--fmu-dir", str(fmus), "--step-timeout", "1", "--out", str(out),
+                  "--no-plots", "--quiet", "--no-linearize", env=_env(tmp_path), timeout=120)  # fmt: skip
+    assert time.monotonic() - t0 < 30
+    lines = _err_lines(run)
+    assert run.returncode == 1 and len(lines) == 1, run.stderr
+    assert "did not end within 1 s (--step-timeout)" in lines[0] and "forced exit" in lines[0]
+    t = np.loadtxt(out / "timeseries.csv", delimiter=",", skiprows=1, usecols=0)
+    assert t[-1] == pytest.approx(1.0)
+
+
+def test_an_engine_gets_a_package_only_within_the_limits(fmu_dir, tmp_path):
+    from towfmu.engines.common import run_engine
+
+    bomb = _bomb(shutil.copy(fmu_dir / "stable.ssp", tmp_path / "bomb.ssp"))
+    for engine in ("libcosim", "ecos"):
+        with pytest.raises(ArchiveError, match="member 'resources/zeros.bin'"):
+            run_engine(engine, bomb, 1.0, 0.01)
+    inner = tmp_path / "inner.ssp"  # a bomb in an FMU inside the package
+    with zipfile.ZipFile(fmu_dir / "stable.ssp") as z:
+        towline = tmp_path / "Towline.fmu"
+        towline.write_bytes(z.read("resources/Towline.fmu"))
+    _bomb(towline, "resources/padding.bin", mib=16)
+    _rewrite_zip(fmu_dir / "stable.ssp", inner,
+                 change=lambda n, d: towline.read_bytes() if n == "resources/Towline.fmu" else d)  # fmt: skip
+    with pytest.raises(ArchiveError, match=r"inner.ssp:resources/Towline.fmu: member 'resources/padding.bin'"):
+        run_engine("libcosim", inner, 1.0, 0.01)
+
+
 def test_the_api_step_timeout_and_keep(sleepy_fmus, fmu_dir):
     import towfmu
     from towfmu.names import KEEP_ROWS

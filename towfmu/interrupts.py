@@ -148,18 +148,21 @@ def _cancel_timer() -> None:
         _arm()
 
 
-def _forced_exit(signum: int) -> None:
+def _forced_exit(signum: int, line: str | None = None, code: int | None = None) -> None:
+    """Run the forced-exit callbacks, write one line (default: the interrupt's) and leave with
+    ``code`` (default: 128 + signum)."""
     for callback in reversed(list(_forced_exit_callbacks)):
         try:
             callback()
         except Exception:  # noqa: BLE001 - nothing may stop the exit
             pass
     try:
-        line = Interrupted(signum, _last_time, "no safe point reached: forced exit").describe()
+        if line is None:
+            line = Interrupted(signum, _last_time, "no safe point reached: forced exit").describe()
         sys.stderr.write(line + "\n")
         sys.stderr.flush()
     finally:
-        os._exit(exit_code(signum))
+        os._exit(exit_code(signum) if code is None else code)
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
@@ -203,20 +206,13 @@ class _Watch:
                 raise StepTimeout(f"macro step {value + 1} took longer than {self.timeout:g} s")
         elif _depth > 0 and now - self.fired >= max(self.timeout, 1.0):
             # the exception did not end the step (native code, or caught in the FMU): leave now
-            for callback in reversed(list(_forced_exit_callbacks)):
-                try:
-                    callback()
-                except Exception:  # noqa: BLE001 - nothing may stop the exit
-                    pass
             at = "" if _last_time is None else f" after t = {_last_time:.6g}"
-            try:
-                sys.stderr.write(
-                    f"error: a macro step{at} did not end within {self.timeout:g} s (--step-timeout) and could not be "
-                    "stopped: forced exit\n"
-                )
-                sys.stderr.flush()
-            finally:
-                os._exit(1)
+            _forced_exit(
+                0,
+                f"error: a macro step{at} did not end within {self.timeout:g} s (--step-timeout) and could not be "
+                "stopped: forced exit",
+                1,
+            )
 
 
 def step_timed_out() -> float | None:

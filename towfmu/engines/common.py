@@ -117,15 +117,15 @@ def run_engine(
     is given) at t = 0 and every output_every steps. Guards are checked on the recorded
     samples afterwards (the engines do not stop on them): the result is truncated at the
     first violation and says so, like towfmu's master."""
-    if name == "libcosim":
-        from towfmu.engines.libcosim import run_libcosim as run
-    elif name == "ecos":
-        from towfmu.engines.ecos import run_ecos as run
-    else:
+    if name not in ("libcosim", "ecos"):
         raise ValueError(f"unknown engine {name!r}; known: {', '.join(ENGINES)}")
     from towfmu.archives import check_archive
 
     check_archive(ssp_path, nested=True)  # the engine unpacks it itself: the limits first
+    if name == "libcosim":
+        from towfmu.engines.libcosim import run_libcosim as run
+    else:
+        from towfmu.engines.ecos import run_ecos as run
     return run(ssp_path, stop_time, step_size, output_every, system)
 
 
