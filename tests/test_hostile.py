@@ -615,10 +615,10 @@ def test_a_full_disk_names_the_folder(fmu_dir, tmp_path):
             ["uncertainty", "stable", "--samples", "64"],
             "error: towfmu uncertainty needs SALib: pip install 'towfmu[uncertainty]'",
         ),
-        (["run", "stable", "--report"], "error: --report needs jinja2: pip install 'towfmu[report]'"),
+        (["run", "stable", "--report"], "error: --report: needs jinja2: pip install 'towfmu[report]'"),
         (
             ["sweep", "appendix_i", "--dask", "tcp://127.0.0.1:9"],
-            "error: --dask needs distributed: pip install 'towfmu[dask]'",
+            "error: --dask: needs distributed: pip install 'towfmu[dask]'",
         ),
         (
             ["export-pair", "stable"],

@@ -151,9 +151,10 @@ class ClusterLost(Interrupted):
 
 class MissingDependencyError(FieldError):
     """An option needs an optional dependency that is not installed; ``reason`` names the extra.
-    A reason that starts with "needs" reads on from the field: ``--dask needs distributed: ...``."""
+    A command as the field reads on into the reason: ``towfmu uncertainty needs SALib: ...``
+    (an option keeps the colon: ``--dask: needs distributed: ...``)."""
 
     def __str__(self) -> str:
-        if self.reason.startswith("needs "):
+        if self.field.startswith("towfmu ") and self.reason.startswith("needs "):
             return f"{self.field} {self.reason}"
         return super().__str__()

@@ -160,7 +160,7 @@ def require_extra(module: str, needed_by: str, field: str = "") -> None:
     """Check, before any work, that an optional dependency can be found; else raise
     MissingDependencyError, printed as one line with the pip command (exit 2):
     ``error: towfmu uncertainty needs SALib: pip install 'towfmu[uncertainty]'``, or with
-    ``field`` (the option that asks for it): ``error: --dask needs distributed: pip install ...``."""
+    ``field`` (the option that asks for it): ``error: --dask: needs distributed: pip install ...``."""
     from towfmu.errors import MissingDependencyError
 
     try:
