@@ -408,6 +408,21 @@ def test_a_planted_link_in_the_folder_is_replaced_not_followed(fmu_dir, tmp_path
     assert victims["scenario.json"].read_text() == "precious\n"
 
 
+def test_a_study_replaces_planted_links_too(tmp_path, capsys):
+    from towfmu.cli import main as cli
+
+    out = tmp_path / "out"
+    out.mkdir()
+    victim = tmp_path / "victim"
+    victim.write_text("precious\n")
+    for name in ("sweep.csv", "sweep.json", "sweep.png"):
+        (out / name).symlink_to(victim)
+    assert cli.main(["sweep", "appendix_i", "--out", str(out), "--quiet"]) == 0, capsys.readouterr().err
+    assert victim.read_text() == "precious\n"
+    assert not any((out / n).is_symlink() for n in ("sweep.csv", "sweep.json", "sweep.png"))
+    assert (out / "sweep.csv").read_text().startswith("length,")
+
+
 # -- 5. FMUs are what their slot needs --------------------------------------------------------------------------
 def test_a_swapped_fmu_is_refused(fmu_dir, tmp_path):
     fmus = _fmu_copy(fmu_dir, tmp_path / "fmus")

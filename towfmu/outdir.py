@@ -35,6 +35,7 @@ __all__ = [
     "FolderUnwritable",
     "open_in_place",
     "replacing",
+    "save_figure",
     "write_bytes",
     "write_text",
 ]
@@ -204,3 +205,11 @@ def open_in_place(path: str | os.PathLike, mode: str = "w", **kwargs: Any) -> IO
         with contextlib.suppress(OSError):
             os.unlink(tmp)
         raise
+
+
+def save_figure(fig: Any, path: str | os.PathLike, **kwargs: Any) -> Path:
+    """``fig.savefig`` (a matplotlib Figure) through :func:`replacing`; the format from the suffix."""
+    path = Path(path)
+    with replacing(path, "wb") as fh:
+        fig.savefig(fh, format=path.suffix.lstrip(".") or "png", **kwargs)
+    return path

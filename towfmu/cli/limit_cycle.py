@@ -48,6 +48,7 @@ from towfmu.nonlinear import (
 )
 from towfmu.nonlinear.cycle import DEFAULT_STEP
 from towfmu.nonlinear.motion import DEFAULT_TOLERANCE
+from towfmu.outdir import write_text
 from towfmu.scenario import STATE_NAMES, Controller, Scenario, load_scenario
 
 __all__ = ["main", "parse_tc"]
@@ -227,7 +228,7 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
                 "hopf": None if r.hopf is None else {"tc_crit": r.hopf.tc, "kind": r.hopf.kind, "l1": r.hopf.l1,
                                                      "period": r.hopf.period},
             }  # fmt: skip
-            out.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+            write_text(out, json.dumps(doc, indent=2) + "\n")
             files.append(out)
         return r.describe(), files
     tcs = parse_tc(args.tc)

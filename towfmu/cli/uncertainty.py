@@ -19,6 +19,7 @@ from typing import Optional
 
 from towfmu.cli.common import EXIT_OK, CommandParser, claim_output, run_command, whole_number
 from towfmu.errors import ClusterError, ScenarioError
+from towfmu.outdir import write_bytes, write_text
 
 __all__ = ["build_parser", "main"]
 
@@ -99,7 +100,7 @@ def _write_figures(result, out: Path) -> list[Path]:
     for name, uri in made.items():
         if uri:
             path = out / name
-            path.write_bytes(base64.b64decode(uri.split(",", 1)[1]))
+            write_bytes(path, base64.b64decode(uri.split(",", 1)[1]))
             written.append(path)
     return written
 
@@ -126,7 +127,7 @@ def _body(args: argparse.Namespace) -> int:
     path = out / "uncertainty.json"
 
     def keep(partial) -> None:  # every stage's results on disk as soon as they exist
-        path.write_text(json.dumps(partial.to_json_dict(), indent=2) + "\n", encoding="utf-8")
+        write_text(path, json.dumps(partial.to_json_dict(), indent=2) + "\n")
 
     with executor as ex:
         result = run_uncertainty(scenario, spec, ex, tc_samples=args.tc_samples, sobol_n=args.sobol or None,

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from towfmu.nonlinear.diagram import HopfDiagram
 from towfmu.nonlinear.motion import CYCLE_SIGNALS
+from towfmu.outdir import replacing, save_figure
 
 #: The possible verdicts of :func:`classify_motion`.
 VERDICTS = ("decays", "limit cycle", "grows", "diverges", "undecided")
@@ -37,7 +38,7 @@ def write_hopf_csv(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     hp = diagram.point()
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(HOPF_CSV_COLUMNS)
         for r in diagram.rows:
@@ -69,7 +70,7 @@ def write_edges_csv(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     hp = diagram.point()
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(EDGE_CSV_COLUMNS)
         for e in diagram.edges:
@@ -165,6 +166,6 @@ def plot_hopf(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
         f"({diagram.engine}, step {diagram.step_size:g})",
         fontsize=9,
     )
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path

@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from towfmu.names import GAIN_NAMES, SIGNAL_NAMES
-from towfmu.outdir import replacing
+from towfmu.outdir import replacing, save_figure
 from towfmu.physics.units import KNOT, SIGNAL_UNITS
 
 if TYPE_CHECKING:
@@ -187,8 +187,7 @@ def write_plots(
         if len(names) > 1 or stopped_early or name in ("psi1", "psi2"):
             ax.legend(loc="best", fontsize="small")
         path = out_dir / f"{stem}.png"
-        with replacing(path, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=110)
+        save_figure(fig, path, dpi=110)
         paths.append(path)
     return paths
 

@@ -24,6 +24,7 @@ from numpy.typing import NDArray
 
 from towfmu.control.effort import EFFORT_HORIZON, EFFORT_INITIAL_CONDITIONS, Effort, rudder_history
 from towfmu.names import GAIN_NAMES
+from towfmu.outdir import replacing, save_figure, write_text
 from towfmu.studies.design import DesignResult, Reference
 from towfmu.studies.design_spec import ENVELOPE_PARAMETERS
 
@@ -131,7 +132,7 @@ def _write_csv(result: DesignResult, path: Path) -> Path:
     else:
         header = ["sample"]
         cols = [np.arange(next(iter(maps.values())).size)]
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(header + list(maps))
         for i in range(cols[0].size):
@@ -185,7 +186,7 @@ def _plot_map(result: DesignResult, path: Path) -> Path:
             ax.set_title(title, fontsize=10)
         axs[0].set_ylabel("samples")
     fig.suptitle(f"{result.spec.name}: margin over the envelope (negative: stable)")
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -208,7 +209,7 @@ def _plot_rudder(result: DesignResult, path: Path) -> Path:
     axs[0].set_ylabel("rudder angle $\\delta$ [rad]")
     axs[0].legend(fontsize=8)
     fig.suptitle(f"leading ship alone: effort {result.effort.peak:.4f} rad (limit {result.effort_limit:.4f})")
-    fig.savefig(path, dpi=110)
+    save_figure(fig, path, dpi=110)
     plt.close(fig)
     return path
 
@@ -218,7 +219,7 @@ def write_design(result: DesignResult, out_dir: Union[str, Path], plot: bool = T
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     p = out / "design.json"
-    p.write_text(json.dumps(design_json(result), indent=2) + "\n", encoding="utf-8")
+    write_text(p, json.dumps(design_json(result), indent=2) + "\n")
     files = [p, _write_csv(result, out / "margin_map.csv")]
     if plot:
         files += [_plot_map(result, out / "margin_map.png"), _plot_rudder(result, out / "rudder.png")]

@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 
+from towfmu.outdir import save_figure
 from towfmu.studies.parameters import GEOMETRY_PARAMETERS, SI_UNITS, base_value, parameter
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -79,7 +80,7 @@ def plot_sweep(result: SweepResult, path: Union[str, Path]) -> Path:
     if any(result.combinations[0]):
         ax.legend(fontsize=8)
     out = Path(path)
-    fig.savefig(out, dpi=130)
+    save_figure(fig, out, dpi=130)
     plt.close(fig)
     return out
 
@@ -161,6 +162,6 @@ def plot_region(result: RegionResult, path: Union[str, Path]) -> Path:
                  f"({result.method}, {root})\n{_fixed_text(spec, varied)}", fontsize=10)  # fmt: skip
     ax.grid(True, alpha=0.3)
     out = Path(path)
-    fig.savefig(out, dpi=130)
+    save_figure(fig, out, dpi=130)
     plt.close(fig)
     return out

@@ -10,6 +10,7 @@ from typing import Any, Union
 
 import numpy as np
 
+from towfmu.outdir import replacing, write_text
 from towfmu.studies.classical import classical_stable
 from towfmu.studies.crossing import DIRECTIONS, XTOL
 from towfmu.studies.region import RegionResult
@@ -64,13 +65,13 @@ def write_region(result: RegionResult, out_dir: Union[str, Path], plot: bool = T
     written = []
     header, rows = region_rows(result)
     path = out / "region.csv"
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(header)
         w.writerows(rows)
     written.append(path)
     path = out / "map.csv"
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow([*result.outer_names, result.y_name, "degree_of_stability", "classical"])
         for p, coords in enumerate(result.outer_values):
@@ -80,7 +81,7 @@ def write_region(result: RegionResult, out_dir: Union[str, Path], plot: bool = T
                 w.writerow([*lead, _fmt(yv), _fmt(result.degree[p, j]), cl])
     written.append(path)
     path = out / "region.json"
-    path.write_text(json.dumps(region_summary(result), indent=2) + "\n", encoding="utf-8")
+    write_text(path, json.dumps(region_summary(result), indent=2) + "\n")
     written.append(path)
     if plot:
         from towfmu.studies.plots import plot_region
@@ -145,7 +146,7 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
     out.mkdir(parents=True, exist_ok=True)
     names = [a.name for a in result.spec.series]
     path = out / "sweep.csv"
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow([*names, result.spec.vary.name, "degree_of_stability", "critical_frequency", "verdict"])
         for c, combo in enumerate(result.combinations):
@@ -176,7 +177,7 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
         "elapsed_s": result.elapsed,
         "executor": result.executor,
     }
-    path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    write_text(path, json.dumps(summary, indent=2) + "\n")
     files.append(path)
     if plot:
         from towfmu.studies.plots import plot_sweep
