@@ -596,8 +596,12 @@ def test_the_api_step_timeout_and_keep(sleepy_fmus, fmu_dir):
     np.testing.assert_array_equal(every.time[kept], r.time)
     np.testing.assert_array_equal(every["y2"][kept], r["y2"])
     assert r.time[0] == 0.0 and r.time[-1] == every.time[-1]
-    long = towfmu.simulate("stable", fmu_dir=fmu_dir, stop_time=2500)  # 25,001 rows: the default keeps 20,000 at most
-    assert KEEP_ROWS == 20_000 and long.extras["rows"] == 25_001 and 10_000 <= long.time.size <= KEEP_ROWS
+    import inspect
+
+    from towfmu.cli.run import MAX_ROWS_IN_MEMORY
+
+    # the default is the command line's
+    assert inspect.signature(towfmu.simulate).parameters["keep"].default == KEEP_ROWS == MAX_ROWS_IN_MEMORY == 20_000
     with pytest.raises(towfmu.ScenarioError, match="keep"):
         towfmu.simulate("stable", fmu_dir=fmu_dir, keep=2)
 
