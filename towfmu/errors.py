@@ -8,9 +8,12 @@ from __future__ import annotations
 
 __all__ = [
     "ClusterError",
+    "ClusterLost",
     "FieldError",
     "FmuCallError",
+    "FmuMismatchError",
     "FmuMissingError",
+    "StepTimeout",
     "Interrupted",
     "MissingDependencyError",
     "ParameterError",
@@ -48,6 +51,17 @@ class ParameterError(FieldError):
 
 class FmuMissingError(TowfmuError):
     """An FMU is not there or cannot be loaded (typically: not built yet)."""
+
+
+class FmuMismatchError(FmuMissingError):
+    """An FMU is not what its slot needs (another model identifier, GUID or version, a variable
+    missing or of another causality): one line naming the slot, the file and what differs."""
+
+
+class StepTimeout(Exception):
+    """Raised by the step watchdog (towfmu.interrupts.step_watchdog) in the main thread when a
+    macro step takes longer than its limit; an Exception, so that an FMU's Python code that
+    receives it returns a failed status to the master."""
 
 
 class SimulationError(TowfmuError):
@@ -116,5 +130,31 @@ class Interrupted(TowfmuError):
         return f"interrupted at {at}{during}"
 
 
+class ClusterLost(Interrupted):
+    """The cluster a study ran on went away mid-run (the Dask scheduler died): the study stops like
+    an interrupted one, keeping the tasks done (``partial``), but exits 1 (``exit_status``) with one
+    line ``error: <reason>; <what was kept>``."""
+
+    exit_status = 1
+
+    def __init__(self, reason: str, where: str = "") -> None:
+        self.reason = reason
+        super().__init__(0, None, where)
+
+    def __reduce__(self):
+        return (type(self), (self.reason, self.where))
+
+    def describe(self) -> str:
+        kept = f"; {self.summary}" if getattr(self, "summary", "") else ""
+        return f"error: {self.reason}{kept}"
+
+
 class MissingDependencyError(FieldError):
-    """An option needs an optional dependency that is not installed; ``reason`` names the extra."""
+    """An option needs an optional dependency that is not installed; ``reason`` names the extra.
+    A command as the field reads on into the reason: ``towfmu uncertainty needs SALib: ...``
+    (an option keeps the colon: ``--dask: needs distributed: ...``)."""
+
+    def __str__(self) -> str:
+        if self.field.startswith("towfmu ") and self.reason.startswith("needs "):
+            return f"{self.field} {self.reason}"
+        return super().__str__()

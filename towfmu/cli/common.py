@@ -19,10 +19,13 @@ code   meaning
 from __future__ import annotations
 
 import argparse
+import contextlib
+import importlib.util
 import os
 import sys
 import warnings
 from collections.abc import Callable, Sequence
+from pathlib import Path
 from typing import NoReturn
 
 import towfmu.interrupts as interrupts
@@ -36,6 +39,10 @@ __all__ = [
     "EXIT_SIGTERM",
     "EXIT_STOPPED",
     "CommandParser",
+    "check_extras",
+    "claim_output",
+    "command_name",
+    "require_extra",
     "positive_int",
     "whole_number",
     "print_error",
@@ -64,9 +71,13 @@ EXIT_CODES = (
 
 class CommandParser(argparse.ArgumentParser):
     """argparse for a towfmu command: one-line usage errors (exit 2) and an epilog with
-    ``examples`` (command lines) and the exit codes."""
+    ``examples`` (command lines) and the exit codes; ``extras``: the optional dependencies the
+    command needs, checked before it runs (see check_extras)."""
 
-    def __init__(self, prog: str, description: str, examples: Sequence[str] = (), **kwargs) -> None:
+    def __init__(self, prog: str, description: str, examples: Sequence[str] = (), extras: Sequence = (),
+                 **kwargs) -> None:  # fmt: skip
+        #: Optional dependencies: (module, option dest or None) pairs, checked by check_extras.
+        self.extras = tuple(extras)
         given = kwargs.pop("epilog", None)
         lines = [given, ""] if given else []
         if examples:
@@ -115,9 +126,77 @@ def quiet_warnings() -> None:
         warnings.filterwarnings("ignore", module=rf"{module}(\..*)?$")
 
 
+#: The output-folder locks of the running commands, one ExitStack per run_command (closed when it ends).
+_HELD: list[contextlib.ExitStack] = []
+
+
+def claim_output(folder: str | os.PathLike, option: str = "--out") -> Path:
+    """Take the command's output folder (created if missing): an exclusive lock on it
+    (towfmu.outdir.FolderLock) held until the command ends. Another towfmu command writing there
+    is refused at once: FolderBusy, one line naming the folder and the holder's pid, exit 2.
+    Returns the folder as a Path."""
+    from towfmu.outdir import FolderLock
+
+    folder = Path(folder)
+    if not _HELD:  # outside run_command: held until the process ends
+        _HELD.append(contextlib.ExitStack())
+    _HELD[-1].enter_context(FolderLock(folder, option))
+    return folder
+
+
+#: Optional extras: the import that must succeed -> (what needs it, the extra).
+EXTRAS = {
+    "SALib": "uncertainty",
+    "jinja2": "report",
+    "dask": "dask",
+    "distributed": "dask",
+    "fmu_manipulation_toolbox": "interop",
+    "libcosimpy": "engines",
+    "ecospy": "engines",
+}
+
+
+def require_extra(module: str, needed_by: str, field: str = "") -> None:
+    """Check, before any work, that an optional dependency can be found; else raise
+    MissingDependencyError, printed as one line with the pip command (exit 2):
+    ``error: towfmu uncertainty needs SALib: pip install 'towfmu[uncertainty]'``, or with
+    ``field`` (the option that asks for it): ``error: --dask: needs distributed: pip install ...``."""
+    from towfmu.errors import MissingDependencyError
+
+    try:
+        found = importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        extra = EXTRAS.get(module, module.lower())
+        raise MissingDependencyError(field or needed_by, f"needs {module}: pip install 'towfmu[{extra}]'")
+
+
+def command_name(prog: str) -> str:
+    """``towfmu run`` for the prog ``python -m towfmu.run`` (as the user types the command)."""
+    if prog.startswith("python -m towfmu."):
+        return "towfmu " + prog.removeprefix("python -m towfmu.").replace("_", "-")
+    return prog
+
+
+def check_extras(parser: argparse.ArgumentParser, args: argparse.Namespace) -> None:
+    """The optional dependencies the parsed command needs, checked before any work: --dask needs
+    distributed, --report Jinja2, and whatever the parser lists in its ``extras``
+    ((module, option dest or None for always) pairs, e.g. uncertainty's ("SALib", "sobol"))."""
+    name = command_name(parser.prog)
+    if getattr(args, "dask", None) is not None:
+        require_extra("distributed", name, "--dask")
+    if getattr(args, "report", False):
+        require_extra("jinja2", name, "--report")
+    for module, when in getattr(parser, "extras", ()):
+        if when is None or getattr(args, when, None):
+            require_extra(module, name)
+
+
 def _interrupted(exc: Interrupted) -> int:
     print(exc.describe(), file=sys.stderr)
-    return interrupts.exit_code(exc.signum)
+    status = getattr(exc, "exit_status", None)  # a ClusterLost: a failure, not a signal
+    return int(status) if status is not None else interrupts.exit_code(exc.signum)
 
 
 def run_command(
@@ -138,32 +217,45 @@ def run_command(
             args = parser.parse_args(None if argv is None else list(argv))
         except SystemExit as exc:  # --help (0) or a usage error (2), already printed
             return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
-        try:
-            interrupts.check()
-            code = body(args)
-            if interrupts.pending() is not None:  # a signal after the last safe point: all is written
-                exc = Interrupted(interrupts.pending(), interrupts.last_time(), "after the results were written")
-                if exc.time is None:
-                    exc.summary = "after the command had finished; its results are complete"
-                return _interrupted(exc)
-            return code
-        except Interrupted as exc:
+        with contextlib.ExitStack() as held:  # the output folders' locks, released at the end
+            _HELD.append(held)
+            try:
+                return _body(args, body, parser)
+            finally:
+                _HELD.remove(held)
+
+
+def _body(args: argparse.Namespace, body: Callable[[argparse.Namespace], int], parser: argparse.ArgumentParser) -> int:
+    """body(args) with towfmu's errors turned into one line and an exit code (see run_command)."""
+    try:
+        interrupts.check()
+        check_extras(parser, args)  # a missing optional dependency: one line, exit 2, before any work
+        code = body(args)
+        if interrupts.pending() is not None:  # a signal after the last safe point: all is written
+            exc = Interrupted(interrupts.pending(), interrupts.last_time(), "after the results were written")
+            if exc.time is None:
+                exc.summary = "after the command had finished; its results are complete"
             return _interrupted(exc)
-        except KeyboardInterrupt:  # only before the handlers were installed
-            return _interrupted(Interrupted(interrupts.pending() or 2, None))
-        except FieldError as exc:
-            print_error(exc)
-            return EXIT_BAD_INPUT
-        except FmuMissingError as exc:
-            hint = "" if "build" in str(exc) else " (build them with: towfmu build)"
-            print_error(f"{exc}{hint}")
-            return EXIT_STOPPED
-        except SimulationError as exc:
-            print_error(f"simulation failed: {exc}")
-            return EXIT_STOPPED
-        except (TowfmuError, OSError) as exc:
-            print_error(exc)
-            return EXIT_STOPPED
+        return code
+    except Interrupted as exc:
+        return _interrupted(exc)
+    except KeyboardInterrupt:  # only before the handlers were installed
+        return _interrupted(Interrupted(interrupts.pending() or 2, None))
+    except FieldError as exc:
+        print_error(exc)
+        return EXIT_BAD_INPUT
+    except FmuMissingError as exc:
+        from towfmu.fmu.catalog import build_command
+
+        hint = "" if "build" in str(exc) else f" (build them with: {build_command()})"
+        print_error(f"{exc}{hint}")
+        return EXIT_STOPPED
+    except SimulationError as exc:
+        print_error(f"simulation failed: {exc}")
+        return EXIT_STOPPED
+    except (TowfmuError, OSError) as exc:
+        print_error(exc)
+        return EXIT_STOPPED
 
 
 def run_study(

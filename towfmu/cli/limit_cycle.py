@@ -35,6 +35,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from towfmu.cli.common import claim_output
 from towfmu.cli.study_options import StudyArgumentParser, run_cli
 from towfmu.errors import Interrupted, ScenarioError
 from towfmu.nonlinear import (
@@ -47,6 +48,7 @@ from towfmu.nonlinear import (
 )
 from towfmu.nonlinear.cycle import DEFAULT_STEP
 from towfmu.nonlinear.motion import DEFAULT_TOLERANCE
+from towfmu.outdir import write_text
 from towfmu.scenario import STATE_NAMES, Controller, Scenario, load_scenario
 
 __all__ = ["main", "parse_tc"]
@@ -212,11 +214,11 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
         for opt in ("starts", "edges"):
             if getattr(args, opt) is not None:
                 raise ScenarioError(f"--{opt}", "only with --tc")
+        folder = claim_output(args.out) if args.out is not None else None  # one writer per folder, before the work
         r = limit_cycle(scenario, **options)
         files = []
-        if args.out is not None:
-            args.out.mkdir(parents=True, exist_ok=True)
-            out = args.out / "motion.json"
+        if folder is not None:
+            out = folder / "motion.json"
             doc = {
                 "scenario": r.scenario, "tc": r.tc, "initial": r.initial, "engine": r.engine,
                 "step_size": r.step_size, "segments": r.segments, "wall_time_s": r.wall_time,
@@ -226,7 +228,7 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
                 "hopf": None if r.hopf is None else {"tc_crit": r.hopf.tc, "kind": r.hopf.kind, "l1": r.hopf.l1,
                                                      "period": r.hopf.period},
             }  # fmt: skip
-            out.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+            write_text(out, json.dumps(doc, indent=2) + "\n")
             files.append(out)
         return r.describe(), files
     tcs = parse_tc(args.tc)
@@ -240,7 +242,7 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
     edges = _list(args.edges, "--edges") if args.edges is not None else None
     from towfmu.studies.executors import make_executor
 
-    out_dir = args.out if args.out is not None else Path("results") / "limit_cycle" / scenario.name
+    out_dir = claim_output(args.out if args.out is not None else Path("results") / "limit_cycle" / scenario.name)
     with make_executor(workers=workers, progress=not args.quiet) as ex:
         try:
             d = hopf_diagram(scenario, tcs, initial_amplitudes=starts, executor=ex, edges=edges,

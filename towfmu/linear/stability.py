@@ -191,7 +191,8 @@ def stability_report(
 
 def write_linear_json(report: StabilityReport, path: Path, extra: Optional[Mapping[str, Any]] = None) -> Path:
     """DIR/linear.json: the report's fields, and ``extra`` (more top-level fields) if given."""
+    from towfmu.outdir import write_text
+
     path.parent.mkdir(parents=True, exist_ok=True)
     data = report.to_json_dict() | dict(extra or {})
-    path.write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
-    return path
+    return write_text(path, json.dumps(data, indent=2) + "\n")  # never through a link

@@ -50,14 +50,13 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
-import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from towfmu.errors import ScenarioError
-from towfmu.names import GAIN_NAMES, STATE_NAMES
+from towfmu.names import GAIN_NAMES, STATE_NAMES, name_problem
 from towfmu.physics.ships import (
     SHIPS,
     ShipData,
@@ -104,8 +103,6 @@ __all__ = [
     "read_scenario_json",
     "scenario_to_dict",
 ]
-
-_NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]*$")
 
 
 # --------------------------------------------------------------------------- dataclasses
@@ -302,10 +299,9 @@ def parse_scenario(data: Any, origin: str = "<dict>") -> Scenario:
         name = Path(origin).stem
     else:
         raise ScenarioError("name", "missing")
-    if not _NAME_RE.match(name):
-        raise ScenarioError(
-            "name", f"{name!r} must be letters, digits, '.', '_' or '-' (it names the output directory)"
-        )
+    problem = name_problem(name)
+    if problem is not None:
+        raise ScenarioError("name", problem)
     description = obj.get("description", "")
     if not isinstance(description, str):
         raise ScenarioError("description", f"expected a string, got {_type_name(description)}")

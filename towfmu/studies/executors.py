@@ -15,6 +15,7 @@ order of the tasks and shows a tqdm progress bar (on stderr, when it is a termin
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing
 import os
 import sys
@@ -26,7 +27,7 @@ from types import TracebackType
 from typing import Any, Optional, TextIO, TypeVar
 
 import towfmu.interrupts as interrupts
-from towfmu.errors import Interrupted, MissingDependencyError
+from towfmu.errors import ClusterLost, Interrupted, MissingDependencyError
 
 __all__ = ["DaskExecutor", "Executor", "InlineExecutor", "ProcessExecutor", "make_executor"]
 
@@ -182,9 +183,13 @@ class DaskExecutor(Executor):
         else:
             self.client, self._own = Client(address, set_as_default=False), True
         self.description = f"dask {self.client.scheduler.address}"
+        self._lost = False
 
     def map(self, fn: Callable[..., R], tasks: Sequence[tuple], desc: str = "tasks") -> list[R]:
+        from concurrent.futures import CancelledError
+
         from distributed import as_completed as dask_completed
+        from distributed.comm.core import CommClosedError
 
         if not tasks:
             return []
@@ -193,20 +198,34 @@ class DaskExecutor(Executor):
         out: list[Any] = [None] * len(tasks)
         with _bar(len(tasks), desc, self.progress, self.stream) as bar:
             try:
-                for fut in dask_completed(futures, loop=self.client.loop):
-                    _check(out, desc)
-                    out[index[fut.key]] = fut.result()
-                    bar.update(1)
+                try:
+                    for fut in dask_completed(futures, loop=self.client.loop):
+                        _check(out, desc)
+                        out[index[fut.key]] = fut.result()
+                        bar.update(1)
+                except (CancelledError, CommClosedError) as exc:  # the scheduler went away
+                    done = sum(r is not None for r in out)
+                    self._lost = True
+                    lost = ClusterLost(f"the Dask scheduler {self.description.removeprefix('dask ')} was lost "
+                                       f"after {done} of {len(out)} tasks ({type(exc).__name__})", desc)  # fmt: skip
+                    raise lost from None
             except BaseException as exc:
-                self.client.cancel(futures)
+                with contextlib.suppress(Exception):
+                    self.client.cancel(futures)
                 if isinstance(exc, Interrupted):
                     exc.partial = out
                 raise
         return out
 
     def close(self) -> None:
+        if self._lost:  # the scheduler is gone: closing the client only logs its failed reconnection
+            import logging
+
+            for name in ("distributed", "distributed.client", "distributed.core", "distributed.comm"):
+                logging.getLogger(name).setLevel(logging.CRITICAL + 1)
         if self._own:
-            self.client.close()
+            with contextlib.suppress(Exception):
+                self.client.close()
 
 
 def make_executor(workers: Optional[int] = None, dask: Any = None, progress: bool = True,
