@@ -261,7 +261,9 @@ def test_a_zip_bomb_fmu_is_refused_by_the_master(fmu_dir, tmp_path):
 
 def test_the_member_limit_and_a_bad_variable(fmu_dir, tmp_path, monkeypatch):
     monkeypatch.setenv("TOWFMU_ARCHIVE_MAX_MEMBERS", "10")
-    with pytest.raises(ArchiveError, match=r"TrailingHull.fmu: member .*more than 10 members \(30\)"):
+    members = len(zipfile.ZipFile(fmu_dir / "TrailingHull.fmu").namelist())
+    assert members > 10
+    with pytest.raises(ArchiveError, match=rf"TrailingHull.fmu: member .*more than 10 members \({members}\)"):
         check_archive(fmu_dir / "TrailingHull.fmu")
     monkeypatch.setenv("TOWFMU_ARCHIVE_MAX_MEMBERS", "many")
     with pytest.raises(ArchiveError, match="TOWFMU_ARCHIVE_MAX_MEMBERS: expected a positive number"):
