@@ -55,11 +55,30 @@ def test_model_description_is_completed(built, name):
             assert real.get("unit") == spec[v.get("name")].unit
     units = {u.get("name") for u in root.find("UnitDefinitions")}
     assert {real.get("unit") for v in variables if (real := v.find("Real")) is not None} <= units
-    # The true feedthrough structure, not pythonfmu's "every output depends on every input".
-    for unknown in root.find("ModelStructure").find("Outputs"):
-        var = by_index[int(unknown.get("index"))]
+    # The true structure, not pythonfmu's "every output depends on every input": each output lists
+    # the inputs it feeds through from and the states it depends on (a state itself, a derivative
+    # every state); the states are the variables a derivative attribute points at.
+    structure = root.find("ModelStructure")
+    state_names = {
+        by_index[int(r.get("derivative"))].get("name")
+        for v in variables
+        if (r := v.find("Real")) is not None and r.get("derivative")
+    }
+    assert state_names == ({"v", "r", "psi", "y"} if "Hull" in name else set())
+    for unknown in structure.find("Outputs"):
+        var = by_index[int(unknown.get("index"))].get("name")
         deps = [by_index[int(i)].get("name") for i in (unknown.get("dependencies") or "").split()]
-        assert tuple(deps) == spec[var.get("name")].depends_on
+        inputs = tuple(d for d in deps if by_index[int(unknown.get("index"))] is not None and d not in state_names)
+        assert inputs == spec[var].depends_on
+        expected_states = {var} if var in state_names else (state_names if spec[var].derivative_of else set())
+        assert set(deps) - set(inputs) == expected_states, var
+    if state_names:
+        outputs = {u.get("index"): u.get("dependencies") for u in structure.find("Outputs")}
+        derivatives = structure.find("Derivatives")
+        assert len(derivatives) == 4
+        assert all(u.get("dependencies") == outputs[u.get("index")] for u in derivatives)
+    assert root.get("generationTool").startswith("towfmu ") and "pythonfmu" in root.get("generationTool")
+    assert {"documentation/licenses/towfmu-LICENSE.txt", "documentation/licenses/pythonfmu-LICENSE.txt"} <= set(names)
     assert root.find("DefaultExperiment") is not None
     assert root.find("CoSimulation").get("canGetAndSetFMUstate") == "true"
 

@@ -2,9 +2,11 @@
 
 A 40-line C host compiled here (no Python in it) loads an FMU's Linux binary,
 instantiates it and steps it: with towfmu's loader this works with an empty
-environment; where the Python it needs is missing, fmi2Instantiate returns NULL
-and the log names that Python. Without a C compiler the build still succeeds and
-says what the FMUs need.
+environment, with the building Python gone (the system's libpython is found), and
+with PYTHONHOME right; with PYTHONHOME wrong (an empty folder, another Python's
+prefix) or no usable Python at all, fmi2Instantiate returns NULL with one log line
+saying what is wrong, and the host lives on. Without a C compiler the build still
+succeeds and says what the FMUs need.
 """
 
 from __future__ import annotations
@@ -12,7 +14,6 @@ from __future__ import annotations
 import shutil
 import subprocess
 import zipfile
-from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -20,7 +21,7 @@ import pytest
 import towfmu.fmu.build as build
 import towfmu.fmu.loader as fmu_loader
 from towfmu.fmu.catalog import FMUS
-from towfmu.fmu.loader import PYTHONFMU_SUFFIX, compile_loader, find_compiler, python_library
+from towfmu.fmu.loader import PYTHON_MEMBER, PYTHONFMU_SUFFIX, compile_loader, find_compiler, python_library
 
 HOST_C = r"""
 #include <dlfcn.h>
@@ -61,7 +62,7 @@ int main(int argc, char **argv)
 
 @pytest.fixture(scope="module")
 def host(tmp_path_factory) -> Path:
-    cc = find_compiler()
+    cc = shutil.which("cc") or shutil.which("gcc")
     if cc is None:
         pytest.skip("no C compiler (cc, gcc or clang) on PATH")
     out = tmp_path_factory.mktemp("host")
@@ -90,14 +91,19 @@ def _run(host: Path, binary: Path, guid: str, uri: str, vr: int, env=None) -> su
 
 
 def test_the_build_puts_the_loader_in_place_of_pythonfmus_binary(fmu_dir):
-    if isinstance(python_library(), str) or find_compiler() is None:
-        pytest.skip(f"no loader can be built here: {python_library()}")
+    if find_compiler() is None:
+        pytest.skip("no loader can be built here: no C compiler")
+    python = python_library()
     for name in FMUS:
         with zipfile.ZipFile(fmu_dir / f"{name}.fmu") as z:
             members = set(z.namelist())
             loader = z.read(f"binaries/linux64/{name}.so")
+            named = z.read(PYTHON_MEMBER).decode() if PYTHON_MEMBER in members else ""
         assert f"binaries/linux64/{name}{PYTHONFMU_SUFFIX}" in members
-        assert b"this FMU runs its model in Python" in loader
+        assert b"found no usable libpython3.X.so.1.0" in loader
+        assert b"/.pyenv/" not in loader and b"/usr/" in loader  # no build path: the Python is in resources/
+        if not isinstance(python, str):
+            assert named.splitlines()[:2] == [f"libpython={python.path}", f"home={python.home}"]
 
 
 def test_a_c_host_runs_the_towline_with_an_empty_environment(fmu_dir, host, tmp_path):
@@ -109,7 +115,7 @@ def test_a_c_host_runs_the_towline_with_an_empty_environment(fmu_dir, host, tmp_
 
 
 def test_pythonfmus_own_binary_crashes_the_same_host(fmu_dir, host, tmp_path):
-    """What the loader fixes: the unmodified binary in a host without Python."""
+    """What the loader fixes: the Python wrapper alone in a host without Python."""
     binary, guid, uri, vr = _unpack(fmu_dir / "Towline.fmu", tmp_path)
     original = binary.with_name(binary.stem + PYTHONFMU_SUFFIX)
     if not original.exists():
@@ -118,31 +124,86 @@ def test_pythonfmus_own_binary_crashes_the_same_host(fmu_dir, host, tmp_path):
     assert done.returncode != 0 and "status 0" not in done.stdout
 
 
-@pytest.mark.parametrize("missing", ["libpython", "stdlib"])
-def test_a_missing_python_is_a_null_instance_with_a_log_line(fmu_dir, host, tmp_path, missing):
+def _system_libpython() -> Path:
+    for folder in ("/usr/local/lib", "/usr/lib/x86_64-linux-gnu", "/usr/lib64", "/usr/lib"):
+        for minor in range(19, 9, -1):
+            lib = Path(folder) / f"libpython3.{minor}.so.1.0"
+            if (
+                lib.exists()
+                and (Path(folder).parent / f"lib/python3.{minor}/os.py").exists()
+                or (lib.exists() and Path(f"/usr/lib/python3.{minor}/os.py").exists())
+            ):
+                return lib
+    pytest.skip("no system libpython3.X.so.1.0 (3.10 or later) with its standard library")
+
+
+def test_without_the_building_python_the_systems_libpython_is_used(fmu_dir, host, tmp_path):
+    """The building interpreter gone (as on a colleague's machine): the loader finds the system's."""
+    system = _system_libpython()
+    binary, guid, uri, vr = _unpack(fmu_dir / "Towline.fmu", tmp_path)
+    (tmp_path / PYTHON_MEMBER).write_text("libpython=/nonexistent/lib/libpython3.11.so.1.0\nhome=/nonexistent\n")
+    done = _run(host, binary, guid, uri, vr, env={})
+    assert done.returncode == 0, done.stdout + done.stderr
+    assert "status 0 value 0.0050000000000000001" in done.stdout, (system, done.stdout)
+
+
+def test_no_usable_python_is_a_null_instance_naming_what_was_tried(fmu_dir, host, tmp_path):
+    """A loader that knows only the building Python (TOWFMU_BUILDING_PYTHON_ONLY), which is gone."""
+    loader = compile_loader(tmp_path / "loader", defines=["TOWFMU_BUILDING_PYTHON_ONLY"])
+    if loader.path is None:
+        pytest.skip(loader.reason)
+    binary, guid, uri, vr = _unpack(fmu_dir / "Towline.fmu", tmp_path / "fmu")
+    shutil.copy2(loader.path, binary)
+    (tmp_path / "fmu" / PYTHON_MEMBER).write_text("libpython=/nonexistent/lib/libpython3.0.so.1.0\nhome=/nonexistent\n")
+    done = _run(host, binary, guid, uri, vr)
+    assert done.returncode == 4, done.stdout + done.stderr  # not a signal: fmi2Instantiate returned NULL
+    lines = [line for line in done.stdout.splitlines() if line.startswith("log ")]
+    assert len(lines) == 1, done.stdout
+    assert lines[0].startswith("log 3 logStatusError: towfmu: this FMU runs its model in CPython >= 3.10 and found no ")
+    assert "tried /nonexistent/lib/libpython3.0.so.1.0 (not found)" in lines[0]
+    assert "Install a shared CPython 3.10 or later" in lines[0]
+
+
+@pytest.mark.parametrize("home", ["empty", "other"])
+def test_a_wrong_pythonhome_is_a_null_instance_with_one_line(fmu_dir, host, tmp_path, home):
+    """PYTHONHOME an empty folder, or the prefix of a Python of another version: the loader refuses
+    before Python starts (Python itself would end the host: init_fs_encoding)."""
     python = python_library()
     if isinstance(python, str):
         pytest.skip(python)
-    if missing == "libpython":  # as on a machine without that Python
-        fake = replace(python, path=Path("/nonexistent/libpython3.0.so.1.0"), soname="libpython3.0-gone.so.1.0")
-        expected = "needs its shared library libpython3.0-gone.so.1.0"
+    if home == "empty":
+        wrong = tmp_path / "empty"
+        wrong.mkdir()
     else:
-        fake = replace(python, landmark=Path("/nonexistent/lib/python3.0/os.py"))
-        expected = "whose standard library is not at /nonexistent/lib/python3.0/os.py"
-    loader = compile_loader(tmp_path / "loader", fake)
+        others = [p for p in Path(python.home).parent.glob("3.*") if p.name.split(".")[:2] != python.version.split(".")]
+        if not others:
+            pytest.skip("no Python of another version beside the building one")
+        wrong = others[0]
     binary, guid, uri, vr = _unpack(fmu_dir / "Towline.fmu", tmp_path / "fmu")
-    shutil.copy2(loader.path, binary)
-    done = _run(host, binary, guid, uri, vr)
-    assert done.returncode == 4, done.stdout + done.stderr  # not a signal: fmi2Instantiate returned NULL
-    assert "instantiate returned NULL" in done.stdout
-    assert f"log 3 logStatusError: towfmu: this FMU runs its model in Python {python.version}" in done.stdout
-    assert expected in done.stdout
+    done = _run(host, binary, guid, uri, vr, env={"PATH": "/usr/bin:/bin", "PYTHONHOME": str(wrong)})
+    assert done.returncode == 4, done.stdout + done.stderr  # not a signal, not a Python fatal error
+    assert "Fatal Python error" not in done.stdout + done.stderr
+    lines = [line for line in done.stdout.splitlines() if line.startswith("log ")]
+    assert lines == [
+        f"log 3 logStatusError: towfmu: PYTHONHOME={wrong} holds no standard library of Python {python.version} "
+        f"(no {wrong}/lib/python{python.version}/os.py or encodings/): unset PYTHONHOME, or set it to that "
+        f"Python's prefix {python.home}"
+    ], done.stdout
+
+
+def test_a_right_pythonhome_is_used(fmu_dir, host, tmp_path):
+    python = python_library()
+    if isinstance(python, str):
+        pytest.skip(python)
+    binary, guid, uri, vr = _unpack(fmu_dir / "Towline.fmu", tmp_path)
+    done = _run(host, binary, guid, uri, vr, env={"PATH": "/usr/bin:/bin", "PYTHONHOME": python.home})
+    assert done.returncode == 0 and "status 0 value 0.0050000000000000001" in done.stdout, done.stdout
 
 
 def test_without_a_c_compiler_the_build_succeeds_and_says_what_the_fmus_need(monkeypatch, tmp_path, capsys):
     import build_fmus
 
-    monkeypatch.setattr(fmu_loader, "find_compiler", lambda: None)
+    monkeypatch.setattr(fmu_loader, "toolchain", lambda: None)
     assert build_fmus.main(["--out", str(tmp_path), "Controller"]) == 0
     out = capsys.readouterr().out
     assert "note: the FMUs keep PythonFMU's Linux binary: no C compiler" in out and "LD_PRELOAD" in out
@@ -151,6 +212,6 @@ def test_without_a_c_compiler_the_build_succeeds_and_says_what_the_fmus_need(mon
         assert b"LD_PRELOAD" in z.read("documentation/index.html")
     # A compiler appearing changes the FMUs: they are rebuilt with the loader.
     monkeypatch.undo()
-    if find_compiler() is not None and not isinstance(python_library(), str):
+    if find_compiler() is not None:
         (outcome,) = build.build_all(tmp_path, ["Controller"])
         assert outcome.built and outcome.loader == ""

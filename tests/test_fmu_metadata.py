@@ -44,7 +44,7 @@ def test_who_what_which_version(fmu_dir, name):
     assert md.author and md.license == "MIT"
     assert md.version == towfmu.__version__
     assert md.description and len(md.description) > 20
-    assert md.generationTool.startswith("PythonFMU")
+    assert md.generationTool.startswith("towfmu ") and "pythonfmu" in md.generationTool
     assert md.coSimulation is not None and md.coSimulation.modelIdentifier == name
     assert md.modelExchange is None
 

@@ -390,8 +390,8 @@ def test_fmu_state_round_trip(fmu_dir, identifier):
         for st, _ in more:
             inst.free_state(st)
         inst.free_state(state)
-        drive(inst, identifier, 9)
-        inst.do_step(9 * h, h)  # still works after freeing
+        drive(inst, identifier, 3)
+        inst.do_step(3 * h, h)  # still works after freeing (from the restored time, 0.3)
         assert all(isinstance(v, bool) or math.isfinite(v) for v in read_all(inst).values())
 
 

@@ -146,7 +146,10 @@ def ecos_alignment(system: SystemDescription, fmu_dir: Path) -> Dict[str, int]:
     for name, comp in system.components.items():
         path = fmu_path(comp.fmu, fmu_dir)
         md = read_model_description(str(path))
-        deps = {u.variable.name: bool(u.dependencies is None or u.dependencies) for u in md.outputs}
+        deps = {  # feedthrough: the output depends on an input (the model description also lists states)
+            u.variable.name: bool(u.dependencies is None or any(v.causality == "input" for v in u.dependencies))
+            for u in md.outputs
+        }
         names = {v.name for v in md.modelVariables}
         feedthrough.update({(name, var): dep for var, dep in deps.items()})
         started[name] = [o for o, dep in deps.items() if not dep and f"{o}_start" in names]

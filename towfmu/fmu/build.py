@@ -40,7 +40,8 @@ from towfmu.errors import TowfmuError
 from towfmu.fmu import native
 from towfmu.fmu.catalog import FMUS, PHYSICS_DIR, FmuSpec, default_fmu_dir
 from towfmu.fmu.docs import DOCUMENTATION_MEMBER, fmu_documentation
-from towfmu.fmu.loader import PYTHONFMU_SUFFIX, Loader, compile_loader
+from towfmu.fmu.loader import PYTHON_MEMBER, PYTHONFMU_SUFFIX, Loader, compile_loader
+from towfmu.fmu.toolchain import toolchain
 from towfmu.physics.descriptions import UNIT_DEFINITIONS
 
 
@@ -49,6 +50,12 @@ class BuildError(TowfmuError):
 
 
 HASH_MEMBER = "resources/towfmu_build.txt"
+IDENTITY_MEMBER = "resources/towfmu_identity.txt"  # model identifier, version, build hash
+#: The licences shipped in each FMU: towfmu's (MIT) and pythonfmu's (MIT, which asks for its notice).
+LICENSES = {
+    "documentation/licenses/towfmu-LICENSE.txt": native.HERE / "LICENSE-towfmu",
+    "documentation/licenses/pythonfmu-LICENSE.txt": native.HERE / "LICENSE-pythonfmu",
+}
 WRAPPER_MEMBER = "resources/towfmu_wrapper.txt"  # which C wrapper runs the Python slave
 DEFAULT_EXPERIMENT = {"startTime": "0", "stopTime": "200", "stepSize": "0.01"}
 FMU_OPTIONS = {
@@ -85,7 +92,7 @@ def _source_files(spec: FmuSpec) -> List[Path]:
     import towfmu.system as system
 
     documented = [Path(docs.__file__), Path(loader.__file__), Path(system.__file__)]  # documentation/index.html
-    return [spec.script, Path(__file__), *documented, *sorted(PHYSICS_DIR.glob("*.py"))]
+    return [spec.script, Path(__file__), *documented, *LICENSES.values(), *sorted(PHYSICS_DIR.glob("*.py"))]
 
 
 def source_hash(spec: FmuSpec, loader: Optional[Loader] = None, wrapper: str = "") -> str:
@@ -111,9 +118,34 @@ def built_hash(path: Path) -> Optional[str]:
         return None
 
 
+def states(spec: FmuSpec) -> List[str]:
+    """The FMU's continuous states: the variables some output is declared the derivative of."""
+    return [v.derivative_of for v in spec.component().variables() if v.derivative_of]
+
+
+def dependencies(spec: FmuSpec, name: str) -> List[str]:
+    """The knowns output `name` depends on (FMI 2.0 ModelStructure): the inputs it feeds through from
+    (VariableSpec.depends_on) and the states: a state output depends on itself, a state's derivative
+    on every state (and its inputs), any other output on no state."""
+    variables = {v.name: v for v in spec.component().variables()}
+    x = states(spec)
+    v = variables[name]
+    if name in x:
+        return [name]
+    return [*v.depends_on, *(x if v.derivative_of else [])]
+
+
+def generation_tool() -> str:
+    """The modelDescription's generationTool: towfmu, and the pythonfmu it builds on."""
+    pythonfmu, _ = _pythonfmu()
+    return f"towfmu {__version__} (pythonfmu {pythonfmu.__version__})"
+
+
 def _complete_model_description(xml_bytes: bytes, spec: FmuSpec) -> bytes:
-    """Add units, default experiment and the true ModelStructure."""
+    """Add units, default experiment, the true ModelStructure and the generation tool."""
     root = ET.fromstring(xml_bytes)
+    root.set("generationTool", generation_tool())
+    root.set("version", __version__)  # the towfmu release that built it (the scripts' own may lag)
     specs = {v.name: v for v in spec.component().variables()}
     variables = root.find("ModelVariables")
     scalars = variables.findall("ScalarVariable")
@@ -155,15 +187,16 @@ def _complete_model_description(xml_bytes: bytes, spec: FmuSpec) -> bytes:
     if outputs:
         node = ET.SubElement(structure, "Outputs")
         for v in outputs:
-            deps = " ".join(str(index[d]) for d in v.depends_on)
+            deps = " ".join(str(index[d]) for d in dependencies(spec, v.name))
             ET.SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": deps})
         rates = [v for v in outputs if v.derivative_of]
         if rates:
             # The states' derivatives (FMI 2.0, 2.2.8), listed for co-simulation too so that a master
-            # can find them; no dependencies attribute: they depend on the states and the inputs.
+            # can find them, with the states and inputs they depend on.
             node = ET.SubElement(structure, "Derivatives")
             for v in rates:
-                ET.SubElement(node, "Unknown", {"index": str(index[v.name])})
+                deps = " ".join(str(index[d]) for d in dependencies(spec, v.name))
+                ET.SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": deps})
         # Every output is calculated during initialisation, from inputs and parameters; with no
         # dependencies attribute an initial unknown depends on all of them (FMI 2.0, 3.4.8).
         node = ET.SubElement(structure, "InitialUnknowns")
@@ -225,12 +258,20 @@ def build_fmu(spec: FmuSpec, out_dir: Path, force: bool = False, loader: Optiona
             "modelDescription.xml": lambda data: _complete_model_description(data, spec)
         }
         extra = {HASH_MEMBER: digest.encode(), DOCUMENTATION_MEMBER: fmu_documentation(spec, loader).encode()}
+        extra.update({member: source.read_bytes() for member, source in LICENSES.items()})
+        # what an FMU state is checked against (towfmu.physics.fmi_variables.fmu_identity)
+        extra[IDENTITY_MEMBER] = f"{spec.model_identifier} {__version__} {digest}\n".encode()
+        if loader.path is not None and loader.python_file():
+            extra[PYTHON_MEMBER] = loader.python_file().encode()
         binary = f"binaries/linux64/{spec.model_identifier}.so"
         with zipfile.ZipFile(built) as z:
             slave_binary = z.read(binary)  # PythonFMU's
         if wrapper is not None:
             slave_binary = wrapper.read_bytes()
-            extra[WRAPPER_MEMBER] = f"towfmu native wrapper {native.source_hash()}\n".encode()
+            chain = toolchain()
+            extra[WRAPPER_MEMBER] = (
+                f"towfmu native wrapper {native.source_hash()} (CPython stable ABI 3.10+; {chain.name})\n".encode()
+            )
         else:
             extra[WRAPPER_MEMBER] = b"pythonfmu\n"
         if loader.path is not None:

@@ -140,7 +140,8 @@ class FmuInstance:
         deps: Dict[str, Optional[Tuple[str, ...]]] = {}
         for unknown in md.outputs:
             d = unknown.dependencies
-            deps[unknown.variable.name] = None if d is None else tuple(v.name for v in d)
+            # the inputs it feeds through from (the model description also lists the states)
+            deps[unknown.variable.name] = None if d is None else tuple(v.name for v in d if v.causality == "input")
         rate_of = {v.derivative.name: v.name for v in md.modelVariables if v.derivative is not None}
         for v in md.modelVariables:
             self.variables[v.name] = VariableInfo(

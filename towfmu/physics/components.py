@@ -351,8 +351,12 @@ class Towline:
         return not abs(self.sin_gamma) < 1.0
 
     def step(self, step_size: float) -> Optional[str]:
-        """A communication step (nothing to integrate): the error of check()."""
-        return self.check()
+        """A communication step (nothing to integrate). Raises StepRefused (fmi2Discard: the step cannot
+        be completed for a physical reason, the instance is fine) past the towline's limit (check())."""
+        reason = self.check()
+        if reason is not None:
+            raise StepRefused(reason)
+        return None
 
     def check(self) -> Optional[str]:
         """An error message if the geometry is past the towline's limit, else None."""

@@ -14,8 +14,16 @@ get/set FMU state) on the slave instance to an :class:`FmiCore`, which
 - refuses with fmi2Error: negative, zero, NaN or infinite step sizes; NaN or
   infinite inputs and parameters; unknown value references; setReal on outputs;
   fixed parameters after initialisation; a parameter outside its domain;
-- returns fmi2Discard for a step the component would need too many substeps for
-  (it returns at once, before doing any work);
+- refuses with fmi2Error a doStep whose currentCommunicationPoint is not the FMU's own
+  time (where its last step ended, or the start time), to within :data:`TIME_TOLERANCE`;
+- returns fmi2Discard for a step the component cannot complete (StepRefused: too many
+  substeps, the towline past 90 degrees), with the reason logged; the instance stays
+  usable for fmi2SetFMUstate, fmi2Reset and the getters;
+- saves in an FMU state everything the instance's future depends on: mode, time, the
+  component's states and held inputs, every parameter, and the FMU's identity (model
+  identifier, towfmu version, build hash: resources/towfmu_identity.txt); restoring it
+  into any instance of the same FMU continues exactly, into another FMU or build is
+  refused with fmi2Error;
 - never lets a Python exception (KeyboardInterrupt included) out of an entry point:
   it becomes fmi2Error with a log message naming the call and the exception;
 - logs every refusal with the category of its status (logStatusError,
@@ -98,6 +106,32 @@ def _interrupted() -> str:
     return "interrupted (KeyboardInterrupt inside the FMU; passed on to the host); the instance is in the error state"
 
 
+#: How far a doStep's currentCommunicationPoint may be from the FMU's time (relative to max(1, |t|)):
+#: a master adding up steps (t += h) and one multiplying (t0 + k h) differ by rounding only.
+TIME_TOLERANCE = 1e-9
+#: resources/towfmu_identity.txt: "<model identifier> <towfmu version> <build hash>" (towfmu's build).
+IDENTITY_FILE = "towfmu_identity.txt"
+_IDENTITIES: Dict[str, List[str]] = {}
+
+
+def fmu_identity(slave) -> List[str]:
+    """[model identifier, version, build hash] of the FMU the slave runs in (from its resources folder;
+    the slave's class name, its version and '' when the file is missing)."""
+    import os
+
+    folder = getattr(slave, "resources", None) or ""
+    if folder not in _IDENTITIES:
+        try:
+            with open(os.path.join(folder, IDENTITY_FILE), encoding="utf-8") as f:
+                words = f.read().split()
+        except OSError:
+            words = []
+        if len(words) != 3:
+            words = [type(slave).__name__, str(getattr(type(slave), "version", "") or ""), ""]
+        _IDENTITIES[folder] = words
+    return list(_IDENTITIES[folder])
+
+
 _ASSIGNERS: Dict[Tuple[str, ...], Callable] = {}
 
 
@@ -156,6 +190,7 @@ class FmiCore:
         statuses: bool = False,
     ) -> None:
         self._queue = slave.log_queue
+        self.identity = fmu_identity(slave)
         self.model = component
         self._step = step or (lambda h: None)
         self._initialize = initialize or (lambda: None)
@@ -172,6 +207,7 @@ class FmiCore:
         params = {vr: s.name for vr, s in self.by_vr.items() if s.type == "Real" and s.causality == "parameter"}
         tunable = {vr: n for vr, n in params.items() if self.by_vr[vr].variability == "tunable"}
         self._parameters = params
+        self._parameter_names = tuple(params.values())
         self._settable_by_mode = {
             INSTANTIATED: {**params, **inputs},
             INITIALIZATION: {**params, **inputs},
@@ -278,7 +314,11 @@ class FmiCore:
     # -- stepping -------------------------------------------------------------------------
     def do_step(self, current_time, step_size):
         try:
-            if self.mode is STEP_MODE and 0.0 < step_size < math.inf and math.isfinite(current_time):
+            if (
+                self.mode is STEP_MODE
+                and 0.0 < step_size < math.inf
+                and (current_time == self.time or self._near(current_time))
+            ):
                 self.time = current_time
                 error = self._step(step_size)
                 if error is None:
@@ -296,6 +336,10 @@ class FmiCore:
                 self.mode = ERROR_STATE
                 return False if not self.statuses else ERROR
 
+    def _near(self, t) -> bool:
+        """Whether t is the FMU's time but for rounding (TIME_TOLERANCE)."""
+        return math.isfinite(t) and abs(t - self.time) <= TIME_TOLERANCE * max(1.0, abs(self.time))
+
     def _do_step_refusal(self, t, h):
         if self.mode != STEP_MODE:
             if self.mode == ERROR_STATE:
@@ -303,7 +347,13 @@ class FmiCore:
             return self._step_failed(f"refused in {self.mode}: allowed only in {STEP_MODE}", ERROR)
         if not (isinstance(h, float) and 0.0 < h < math.inf):
             return self._step_failed(f"refused: communicationStepSize = {_fmt(h)} must be positive and finite", ERROR)
-        return self._step_failed(f"refused: currentCommunicationPoint = {_fmt(t)} is not finite", ERROR)
+        if not math.isfinite(t):
+            return self._step_failed(f"refused: currentCommunicationPoint = {_fmt(t)} is not finite", ERROR)
+        return self._step_failed(
+            f"refused: currentCommunicationPoint = {_fmt(t)} is not the FMU's time {_fmt(self.time)} (where its "
+            "last step ended): a step starts where the previous one ended, or at a time restored by fmi2SetFMUstate",
+            ERROR,
+        )
 
     def _step_failed(self, text: str, status: int):
         """A doStep that did not complete. Under pythonfmu's own wrapper False is all doStep can
@@ -499,13 +549,18 @@ class FmiCore:
         return [filler] * n
 
     # -- FMU state ------------------------------------------------------------------------------
+    def _parameter_values(self) -> Dict[str, float]:
+        model = self.model
+        return {name: getattr(model, name) for name in self._parameter_names}
+
     def get_fmu_state(self):
-        """(mode, time, the component's states and held inputs): all a rollback needs."""
+        """[mode, time, the component's states and held inputs, {parameter: value}, identity]:
+        all the instance's future depends on."""
         try:
             if self.mode == ERROR_STATE:
                 self._refuse("fmi2GetFMUstate", f"refused in the error state: {_AFTER_ERROR}")
                 return None
-            return [self.mode, self.time, self.model.get_state()]
+            return [self.mode, self.time, self.model.get_state(), self._parameter_values(), self.identity]
         except BaseException as exc:  # noqa: BLE001
             self._failed("fmi2GetFMUstate", exc)
             return None
@@ -516,15 +571,25 @@ class FmiCore:
             if self.mode == TERMINATED:
                 return self._mode_refusal(call, (INSTANTIATED, INITIALIZATION, STEP_MODE, STEP_FAILED, ERROR_STATE))
             try:
-                mode, time, values = state
-                ok = mode in _MODES and mode != ERROR_STATE and math.isfinite(time)
+                mode, time, values, parameters, identity = state
+                ok = mode in _MODES and mode != ERROR_STATE and math.isfinite(time) and isinstance(parameters, dict)
                 mode = _MODES[_MODES.index(mode)] if ok else mode  # the constant itself (a deserialized copy)
             except (TypeError, ValueError):
-                ok = False
+                ok, identity = False, None
             if not ok:
                 return self._refuse(call, f"refused: not an FMU state of this FMU: {state!r:.200}")
-            if mode in (STEP_MODE, STEP_FAILED) and self.mode not in (STEP_MODE, STEP_FAILED, ERROR_STATE):
-                self._initialize()
+            if list(identity) != self.identity:
+                mine, theirs = " ".join(self.identity), " ".join(map(str, identity))
+                return self._refuse(
+                    call, f"refused: a state of another FMU or build ({theirs}), not of this one ({mine})"
+                )
+            if set(parameters) != set(self._parameter_names):
+                return self._refuse(call, "refused: the state's parameters are not this FMU's")
+            changed = parameters != self._parameter_values()
+            for name, value in parameters.items() if changed else ():
+                setattr(self.model, name, value)
+            if mode in (STEP_MODE, STEP_FAILED) and (changed or self.mode not in (STEP_MODE, STEP_FAILED, ERROR_STATE)):
+                self._initialize()  # the coefficients and scale from the state's parameters
             self.model.set_state(values)
             self._set_mode(mode)
             self.time = float(time)
@@ -547,7 +612,7 @@ def _state_from_bytes(data: bytes):
 
     try:
         state = json.loads(bytes(data).decode("utf-8"))
-        return state if isinstance(state, list) and len(state) == 3 else None
+        return state if isinstance(state, list) and len(state) == 5 else None
     except BaseException:  # noqa: BLE001
         return None
 

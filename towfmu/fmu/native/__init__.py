@@ -3,23 +3,23 @@
 towfmu_export.cpp is pythonfmu 0.7.0's FMI 2.0 wrapper (MIT, LICENSE-pythonfmu)
 changed as its header says: integer statuses from the slave (fmi2Error, fmi2Discard
 become possible), no fmi2Fatal crash afterwards, no leak per instantiation, a
-Python thread state kept per host thread, cached methods. It is compiled against
-the building interpreter's headers (the FMU then needs that Python version, as its
-bundled code already does) and, like PythonFMU's binary, not linked to libpython:
-towfmu's loader (towfmu.fmu.loader), in its place in the FMU, puts Python in the
-process first and hands it every call.
+Python thread state kept per host thread, cached methods. It is compiled for
+CPython's stable ABI (Py_LIMITED_API = 3.10): one binary runs in every CPython
+3.10 and later, whichever Python built it. Like PythonFMU's binary it is not linked
+to libpython: towfmu's loader (towfmu.fmu.loader), in its place in the FMU, puts
+Python in the process first and hands it every call.
 
+The compiler is towfmu.fmu.toolchain's (zig for glibc 2.17 when the ``ziglang``
+package is installed, else this machine's g++ with libstdc++ linked statically).
 The library is cached in $TOWFMU_NATIVE_CACHE (default ~/.cache/towfmu/native) under
-the hash of its sources, the interpreter and the flags. $CXX (default g++, else c++)
-compiles it; TOWFMU_NATIVE=0 turns it off (pythonfmu's binary is kept).
+the hash of its sources, the headers and the toolchain. TOWFMU_NATIVE=0 turns it off
+(pythonfmu's binary is kept).
 """
 
 from __future__ import annotations
 
 import hashlib
 import os
-import shutil
-import subprocess
 import sys
 import sysconfig
 import warnings
@@ -27,9 +27,12 @@ from functools import cache
 from pathlib import Path
 from typing import List, Optional
 
+from towfmu.fmu.toolchain import toolchain
+
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "towfmu_export.cpp"
 HEADERS = sorted((HERE / "fmi").glob("*.h"))
+EXPORTS = HERE / "exports.map"  # the linker's version script (towfmu.fmu.toolchain)
 
 
 def platform() -> str:
@@ -45,22 +48,16 @@ def extension() -> str:
     return f".{get_lib_extension()}"
 
 
-def _compiler() -> Optional[str]:
-    for name in (os.environ.get("CXX"), "g++", "c++", "clang++"):
-        if name and shutil.which(name):
-            return shutil.which(name)
-    return None
-
-
 def _flags() -> List[str]:
     include = sysconfig.get_paths()["include"]
-    return ["-O2", "-std=c++17", "-shared", "-fPIC", "-fvisibility=hidden", f"-I{include}", f"-I{HERE}"]
+    return [f"-I{include}", f"-I{HERE}"]
 
 
 def source_hash() -> str:
-    """Hash of the wrapper's sources, the interpreter it is built for and the flags."""
-    h = hashlib.sha256(f"{sys.version}|{sys.executable}|{' '.join(_flags())}".encode())
-    for path in (SOURCE, *HEADERS):
+    """Hash of the wrapper's sources, the Python headers it is compiled with and the toolchain."""
+    chain = toolchain()
+    h = hashlib.sha256(f"{sys.version}|{' '.join(_flags())}|{chain.name if chain else ''}|{chain}".encode())
+    for path in (SOURCE, EXPORTS, *HEADERS):
         h.update(path.name.encode())
         h.update(path.read_bytes())
     return h.hexdigest()[:16]
@@ -82,22 +79,21 @@ def library() -> Optional[Path]:
     target = _cache_dir() / f"towfmu_export-{source_hash()}{extension()}"
     if target.exists():
         return target
-    cxx = _compiler()
-    if cxx is None:
+    chain = toolchain()
+    if chain is None or not chain.cxx:
         warnings.warn(
-            "no C++ compiler ($CXX, g++, c++): the FMUs keep pythonfmu's wrapper, which can only answer "
-            "fmi2OK, fmi2Discard or fmi2Fatal (install g++ for towfmu's)",
+            "no C++ compiler (the ziglang package, $CXX, g++, c++): the FMUs keep pythonfmu's wrapper, which "
+            "can only answer fmi2OK, fmi2Discard or fmi2Fatal (pip install ziglang, or install g++, for towfmu's)",
             stacklevel=2,
         )
         return None
     target.parent.mkdir(parents=True, exist_ok=True)
     tmp = target.with_suffix(f".{os.getpid()}.tmp")
-    cmd = [cxx, str(SOURCE), "-o", str(tmp), *_flags()]
-    done = subprocess.run(cmd, capture_output=True, text=True)
-    if done.returncode != 0:
+    code, messages = chain.compile("c++", [SOURCE], tmp, _flags())
+    if code != 0:
         tmp.unlink(missing_ok=True)
         warnings.warn(
-            f"compiling towfmu's C wrapper failed; the FMUs keep pythonfmu's wrapper:\n{done.stderr[-2000:]}",
+            f"compiling towfmu's C wrapper failed ({chain.name}); the FMUs keep pythonfmu's wrapper:\n{messages}",
             stacklevel=2,
         )
         return None

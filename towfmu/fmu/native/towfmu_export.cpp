@@ -26,9 +26,15 @@
 //     fmi2OK messages only with logging on (and in the categories set by fmi2SetDebugLogging).
 //  7. An interpreter started by the wrapper (a host without Python) installs no signal handlers
 //     (Py_InitializeEx(0)), so Ctrl-C stays the host's.
+//  8. The stable ABI: compiled with Py_LIMITED_API = 3.10, so one binary runs in every CPython >= 3.10
+//     (pythonfmu's used the full API of the building Python). Calls go through PyObject_Vectorcall
+//     where the running Python exports it (3.11 and later), else through PyObject_Call.
 
 #define PY_SSIZE_T_CLEAN
+#define Py_LIMITED_API 0x030A0000
 #include <Python.h>
+
+#include <dlfcn.h>
 
 #include "fmi/fmi2Functions.h"
 
@@ -46,6 +52,30 @@
 
 namespace
 {
+
+// ---- calls: vectorcall where the running Python exports it (it is in the stable ABI from 3.12) ----
+
+using VectorcallFn = PyObject* (*)(PyObject*, PyObject* const*, size_t, PyObject*);
+
+PyObject* callN(PyObject* f, PyObject* const* args, size_t n)
+{
+    static const VectorcallFn vectorcall = reinterpret_cast<VectorcallFn>(dlsym(RTLD_DEFAULT, "PyObject_Vectorcall"));
+    if (vectorcall != nullptr) return vectorcall(f, args, n, nullptr);
+    PyObject* tuple = PyTuple_New(static_cast<Py_ssize_t>(n));
+    if (tuple == nullptr) return nullptr;
+    for (size_t i = 0; i < n; ++i) {
+        Py_INCREF(args[i]);
+        PyTuple_SetItem(tuple, static_cast<Py_ssize_t>(i), args[i]);
+    }
+    PyObject* result = PyObject_Call(f, tuple, nullptr);
+    Py_DECREF(tuple);
+    return result;
+}
+
+PyObject* call1(PyObject* f, PyObject* arg) { return callN(f, &arg, 1); }
+
+// UTF-8 of a str (borrowed from it), or nullptr.
+const char* utf8(PyObject* o) { return PyUnicode_AsUTF8AndSize(o, nullptr); }
 
 // ---- the interpreter: initialised (and finalised) on a thread of its own when the host has none ----
 
@@ -247,7 +277,7 @@ std::string fetchException()
     if (shown != nullptr) {
         PyObject* repr = PyObject_Repr(shown);
         if (repr != nullptr) {
-            const char* c = PyUnicode_AsUTF8(repr);
+            const char* c = utf8(repr);
             if (c != nullptr) text = c;
             Py_DECREF(repr);
         }
@@ -272,15 +302,24 @@ PyObject* findClass(const std::string& moduleName, std::string& why)
     Py_ssize_t pos = 0, deepest = 0;
     while (PyDict_Next(dict, &pos, &key, &value)) {
         if (!PyType_Check(value)) continue;
-        PyObject* mro = reinterpret_cast<PyTypeObject*>(value)->tp_mro; // borrowed tuple
-        if (mro == nullptr || !PyTuple_Check(mro)) continue;
-        for (Py_ssize_t i = 1; i < PyTuple_GET_SIZE(mro); ++i) {
-            auto* base = reinterpret_cast<PyTypeObject*>(PyTuple_GET_ITEM(mro, i));
-            if (std::strcmp(base->tp_name, "Fmi2Slave") == 0 && i > deepest) {
+        PyObject* mro = PyObject_GetAttrString(value, "__mro__"); // a new reference (a tuple)
+        if (mro == nullptr || !PyTuple_Check(mro)) {
+            PyErr_Clear();
+            Py_XDECREF(mro);
+            continue;
+        }
+        for (Py_ssize_t i = 1; i < PyTuple_Size(mro); ++i) {
+            PyObject* base = PyTuple_GetItem(mro, i); // borrowed
+            PyObject* name = PyObject_GetAttrString(base, "__name__");
+            const char* text = (name != nullptr && PyUnicode_Check(name)) ? utf8(name) : nullptr;
+            if (text != nullptr && std::strcmp(text, "Fmi2Slave") == 0 && i > deepest) {
                 deepest = i;
                 found = value;
             }
+            Py_XDECREF(name);
+            PyErr_Clear();
         }
+        Py_DECREF(mro);
     }
     Py_XINCREF(found);
     Py_DECREF(module);
@@ -400,17 +439,17 @@ public:
     void flushLog() const
     {
         if (queue_ == nullptr) return;
-        Py_ssize_t n = PyList_GET_SIZE(queue_);
+        Py_ssize_t n = PyList_Size(queue_);
         if (n == 0) return;
         for (Py_ssize_t i = 0; i < n; ++i) {
-            PyObject* msg = PyList_GET_ITEM(queue_, i);
+            PyObject* msg = PyList_GetItem(queue_, i); // borrowed
             PyObject* status = PyObject_GetAttrString(msg, "status");
             PyObject* category = PyObject_GetAttrString(msg, "category");
             PyObject* text = PyObject_GetAttrString(msg, "msg");
             long s = status ? PyLong_AsLong(status) : static_cast<long>(fmi2Error);
             if (s < fmi2OK || s > fmi2Pending) s = fmi2Error;
-            const char* c = (category && PyUnicode_Check(category)) ? PyUnicode_AsUTF8(category) : nullptr;
-            const char* t = (text && PyUnicode_Check(text)) ? PyUnicode_AsUTF8(text) : nullptr;
+            const char* c = (category && PyUnicode_Check(category)) ? utf8(category) : nullptr;
+            const char* t = (text && PyUnicode_Check(text)) ? utf8(text) : nullptr;
             if (PyErr_Occurred()) PyErr_Clear();
             logger->log(static_cast<fmi2Status>(s), c ? c : categoryOf(static_cast<fmi2Status>(s)),
                 t ? t : "(a log message that is not a string)");
@@ -485,7 +524,7 @@ public:
             }
         }
         PyObject* tuple = PyTuple_New(static_cast<Py_ssize_t>(nvr));
-        for (size_t i = 0; i < nvr; ++i) PyTuple_SET_ITEM(tuple, i, PyLong_FromUnsignedLong(vr[i]));
+        for (size_t i = 0; i < nvr; ++i) PyTuple_SetItem(tuple, static_cast<Py_ssize_t>(i), PyLong_FromUnsignedLong(vr[i]));
         auto& slot = slots[nextSlot_[m]];
         nextSlot_[m] = (nextSlot_[m] + 1) % VR_SLOTS;
         Py_XDECREF(slot.tuple);
@@ -513,18 +552,18 @@ public:
         if (nvr == 0) return fmi2OK;
         Gil gil;
         PyObject* vrs = vrTuple(m, vr, nvr);
-        PyObject* result = PyObject_CallOneArg(methods_[m], vrs);
+        PyObject* result = call1(methods_[m], vrs);
         Py_DECREF(vrs);
         if (result == nullptr || (PyLong_Check(result) && !PyBool_Check(result))) return statusOf(result, call);
         fmi2Status s = fmi2OK;
-        PyObject* seq = PySequence_Fast(result, "values");
-        if (seq == nullptr || PySequence_Fast_GET_SIZE(seq) != static_cast<Py_ssize_t>(nvr)) {
+        // The slave returns a list (or another sequence): its items, borrowed from a list.
+        PyObject* seq = PyList_Check(result) ? Py_NewRef(result) : PySequence_List(result);
+        if (seq == nullptr || PyList_Size(seq) != static_cast<Py_ssize_t>(nvr)) {
             PyErr_Clear();
             s = fmi2Error;
         } else {
-            PyObject** items = PySequence_Fast_ITEMS(seq);
             for (size_t i = 0; i < nvr; ++i) {
-                if (!convert(items[i], out[i])) {
+                if (!convert(PyList_GetItem(seq, static_cast<Py_ssize_t>(i)), out[i])) {
                     PyErr_Clear();
                     s = fmi2Error;
                     break;
@@ -549,9 +588,9 @@ public:
         Gil gil;
         PyObject* vrs = vrTuple(m, vr, nvr);
         PyObject* values = PyList_New(static_cast<Py_ssize_t>(nvr));
-        for (size_t i = 0; i < nvr; ++i) PyList_SET_ITEM(values, i, convert(i));
+        for (size_t i = 0; i < nvr; ++i) PyList_SetItem(values, static_cast<Py_ssize_t>(i), convert(i));
         PyObject* args[2] = {vrs, values};
-        PyObject* result = PyObject_Vectorcall(methods_[m], args, 2, nullptr);
+        PyObject* result = callN(methods_[m], args, 2);
         Py_DECREF(vrs);
         Py_DECREF(values);
         return statusOf(result, call);
@@ -701,7 +740,7 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefined, fm
     PyObject* stop = stopTimeDefined ? PyFloat_FromDouble(stopTime) : Py_NewRef(Py_None);
     PyObject* tol = toleranceDefined ? PyFloat_FromDouble(tolerance) : Py_NewRef(Py_None);
     PyObject* args[3] = {start, stop, tol};
-    PyObject* result = PyObject_Vectorcall(in->method(SETUP), args, 3, nullptr);
+    PyObject* result = callN(in->method(SETUP), args, 3);
     Py_DECREF(start);
     Py_DECREF(stop);
     Py_DECREF(tol);
@@ -753,7 +792,7 @@ fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2R
         PyObject* t = PyFloat_FromDouble(currentCommunicationPoint);
         PyObject* h = PyFloat_FromDouble(communicationStepSize);
         PyObject* args[2] = {t, h};
-        PyObject* result = PyObject_Vectorcall(in->method(DO_STEP), args, 2, nullptr);
+        PyObject* result = callN(in->method(DO_STEP), args, 2);
         Py_DECREF(t);
         Py_DECREF(h);
         s = in->statusOf(result, "fmi2DoStep");
@@ -868,7 +907,7 @@ fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
         return fmi2Error;
     }
     Gil gil;
-    PyObject* result = PyObject_CallOneArg(in->method(SET_STATE), reinterpret_cast<PyObject*>(state));
+    PyObject* result = call1(in->method(SET_STATE), reinterpret_cast<PyObject*>(state));
     return in->statusOf(result, "fmi2SetFMUstate");
 }
 
@@ -890,8 +929,8 @@ PyObject* stateBytes(Instance* in, fmi2FMUstate state, const char* call)
         in->logger->log(fmi2Error, "logStatusError", (std::string(call) + ": refused: no FMU state").c_str());
         return nullptr;
     }
-    PyObject* bytes = PyObject_CallOneArg(in->toBytes_, reinterpret_cast<PyObject*>(state));
-    if (bytes == nullptr || !PyBytes_Check(bytes) || PyBytes_GET_SIZE(bytes) == 0) {
+    PyObject* bytes = call1(in->toBytes_, reinterpret_cast<PyObject*>(state));
+    if (bytes == nullptr || !PyBytes_Check(bytes) || PyBytes_Size(bytes) == 0) {
         if (PyErr_Occurred()) PyErr_Clear();
         Py_XDECREF(bytes);
         in->logger->log(fmi2Error, "logStatusError", (std::string(call) + ": the state cannot be serialized").c_str());
@@ -908,7 +947,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_
     Gil gil;
     PyObject* bytes = stateBytes(in, state, "fmi2SerializedFMUstateSize");
     if (bytes == nullptr) return fmi2Error;
-    *size = static_cast<size_t>(PyBytes_GET_SIZE(bytes));
+    *size = static_cast<size_t>(PyBytes_Size(bytes));
     Py_DECREF(bytes);
     return fmi2OK;
 }
@@ -920,12 +959,12 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte s
     Gil gil;
     PyObject* bytes = stateBytes(in, state, "fmi2SerializeFMUstate");
     if (bytes == nullptr) return fmi2Error;
-    if (static_cast<size_t>(PyBytes_GET_SIZE(bytes)) > size) {
+    if (static_cast<size_t>(PyBytes_Size(bytes)) > size) {
         Py_DECREF(bytes);
         in->logger->log(fmi2Error, "logStatusError", "fmi2SerializeFMUstate: refused: the buffer is too small");
         return fmi2Error;
     }
-    std::memcpy(serializedState, PyBytes_AS_STRING(bytes), PyBytes_GET_SIZE(bytes));
+    std::memcpy(serializedState, PyBytes_AsString(bytes), static_cast<size_t>(PyBytes_Size(bytes)));
     Py_DECREF(bytes);
     return fmi2OK;
 }
@@ -937,7 +976,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedSta
     auto* in = instanceOf(c);
     Gil gil;
     PyObject* bytes = PyBytes_FromStringAndSize(serializedState, static_cast<Py_ssize_t>(size));
-    PyObject* result = (bytes && in->fromBytes_) ? PyObject_CallOneArg(in->fromBytes_, bytes) : nullptr;
+    PyObject* result = (bytes && in->fromBytes_) ? call1(in->fromBytes_, bytes) : nullptr;
     Py_XDECREF(bytes);
     if (result == nullptr || result == Py_None) {
         if (PyErr_Occurred()) PyErr_Clear();
