@@ -41,8 +41,8 @@ def ecos(tmp_path_factory) -> Path:
     binary = Path(ecospy.__file__).parent / "binaries" / "ecos"
     if not binary.exists():
         pytest.skip(f"no ecos command line at {binary}")
-    if isinstance(python_library(), str) or find_compiler() is None:
-        pytest.skip(f"the FMUs cannot have towfmu's loader here: {python_library()}, compiler {find_compiler()}")
+    if find_compiler() is None:
+        pytest.skip("the FMUs cannot have towfmu's loader here: no C compiler")
     local = tmp_path_factory.mktemp("ecos") / "ecos"
     shutil.copy2(binary, local)  # pip drops the executable bit; do not touch site-packages
     local.chmod(local.stat().st_mode | stat.S_IXUSR)
@@ -134,3 +134,30 @@ def test_the_pair_fmu_runs_with_an_empty_environment(ecos, fmu_dir, plain_fmu_di
     assert len(data) == len(ours.time)
     for name in system.signals:  # the CSV has 6 decimals
         np.testing.assert_allclose(data[:, col[f"instance::{name}"]], ours.signals[name], rtol=0, atol=6e-7)
+
+
+@pytest.mark.parametrize("home", ["empty", "other"])
+def test_a_wrong_pythonhome_does_not_kill_ecos(ecos, fmu_dir, tmp_path, home):
+    """PYTHONHOME an empty folder, or another Python's prefix (issue 22): each FMU's fmi2Instantiate
+    returns NULL with one line saying what is wrong and how to fix it; no "Fatal Python error", no
+    signal. (ecos itself goes on with the NULL instances and exits 0.)"""
+    python = python_library()
+    if isinstance(python, str):
+        pytest.skip(python)
+    wrong = tmp_path / "empty"
+    wrong.mkdir()
+    if home == "other":
+        others = [p for p in Path(python.home).parent.glob("3.*") if p.name.split(".")[:2] != python.version.split(".")]
+        if not others:
+            pytest.skip("no Python of another version beside the building one")
+        wrong = others[0]
+    model = tmp_path / "stable.ssp"
+    model.write_bytes(scenario_ssp_bytes(load_scenario(ROOT / "scenarios" / "stable.json"), fmu_dir))
+    done = _simulate(ecos, model, {**CLEAN, "PYTHONHOME": str(wrong)}, True)
+    text = done.stdout + done.stderr
+    assert done.returncode >= 0 and "Fatal Python error" not in text, text[-3000:]
+    line = (
+        f"towfmu: PYTHONHOME={wrong} holds no standard library of Python {python.version} (no {wrong}/lib/"
+        f"python{python.version}/os.py or encodings/): unset PYTHONHOME, or set it to that Python's prefix {python.home}"
+    )
+    assert text.count(line) == 4, text[-3000:]  # one line per FMU

@@ -85,7 +85,10 @@ def _zig() -> Optional[Toolchain]:
         (*zig, "cc", "-target", ZIG_TARGET),
         (*zig, "c++", "-target", ZIG_TARGET),
         _COMMON,
-        ("-std=c++17",),
+        # -z nodelete: zig's shared objects do not run __cxa_finalize at dlclose, so the C++ wrapper's
+        # static destructors would stay registered with exit() after an unload and crash the host at
+        # exit; never unloaded (as Python's extension modules), they run at exit with the code mapped.
+        ("-std=c++17", "-Wl,-z,nodelete"),
         ("-ldl", "-lpthread"),
         True,
     )

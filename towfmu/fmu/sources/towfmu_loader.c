@@ -273,24 +273,39 @@ static const char *const LIBRARY_FOLDERS[] = {NULL};
 static int ensure_python(const char *binary)
 {
     void *main_program = dlopen(NULL, RTLD_NOW);
-    if (main_program != NULL && dlsym(main_program, "Py_IsInitialized") != NULL) {
-        /* A Python host, or libpython preloaded: the host's interpreter is used. */
-        const char *(*get_version)(void) = (const char *(*)(void))dlsym(main_program, "Py_GetVersion");
-        const char *version = get_version != NULL ? get_version() : "";
-        if (python_minor(version) < TOWFMU_MIN_MINOR) {
-            fail("this FMU needs CPython 3.10 or later; the host's Python is %.20s: run it in a newer Python", version);
-            return -1;
-        }
-        return 0;
-    }
+    int (*running)(void) = main_program != NULL ? (int (*)(void))dlsym(main_program, "Py_IsInitialized") : NULL;
     void *python = NULL;
     int minor = -1;
     char home[PATH_MAX] = "";
     char tried[1400] = "";
     char name[PATH_MAX];
     read_building_python(binary);
-    int found = building_python[0] != '\0' &&
+    int found = 0;
+    if (running != NULL) { /* a Python host, libpython preloaded, or loaded by another FMU's loader */
+        const char *(*get_version)(void) = (const char *(*)(void))dlsym(main_program, "Py_GetVersion");
+        const char *version = get_version != NULL ? get_version() : "";
+        minor = python_minor(version);
+        if (minor < TOWFMU_MIN_MINOR) {
+            fail("this FMU needs CPython 3.10 or later; the Python in this process is %.20s: run it in a newer Python",
+                 version);
+            return -1;
+        }
+        if (running()) return 0; /* the host's interpreter (or another FMU's), running: used as it is */
+        /* In the process but not started: the wrapper will start it; its home is checked first. */
+        Dl_info info;
+        const char *file = dladdr((void *)get_version, &info) != 0 && info.dli_fname ? info.dli_fname : "";
+        if (strcmp(file, building_python) == 0 && building_home[0] && has_stdlib(building_home, minor)) {
+            snprintf(home, sizeof home, "%s", building_home);
+        } else {
+            prefix_of(file, home, sizeof home);
+        }
+        python = main_program;
+        found = 1;
+    }
+    if (!found) {
+        found = building_python[0] != '\0' &&
                 try_python(building_python, &python, &minor, home, sizeof home, tried, sizeof tried) == 0;
+    }
     for (int m = TOWFMU_MAX_MINOR; !found && m >= TOWFMU_MIN_SONAME; --m) { /* by soname: the ldconfig cache */
         snprintf(name, sizeof name, "libpython3.%d.so.1.0", m);
         found = try_python(name, &python, &minor, home, sizeof home, tried, sizeof tried) == 0;
@@ -311,6 +326,12 @@ static int ensure_python(const char *binary)
     }
     int (*is_initialized)(void) = (int (*)(void))dlsym(python, "Py_IsInitialized");
     if (is_initialized != NULL && is_initialized()) return 0; /* another FMU started it */
+    if (!has_stdlib(home, minor) && (getenv("PYTHONHOME") == NULL || getenv("PYTHONHOME")[0] == '\0')) {
+        fail("the Python in this process (3.%d) has no standard library under %.300s/lib/python3.%d: set "
+             "PYTHONHOME to its prefix",
+             minor, home, minor);
+        return -1;
+    }
     const char *user_home = getenv("PYTHONHOME");
     if (user_home != NULL && user_home[0] != '\0') {
         char prefix[PATH_MAX];
@@ -379,11 +400,10 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2String 
                                      fmi2Boolean logging)
 {
     pthread_once(&load_once, load);
-    if (pythonfmu_binary == NULL) { /* one line: to the host's logger, else to stderr */
+    if (pythonfmu_binary == NULL) { /* one line, to stderr (some hosts drop FMU logs) and the host's logger */
+        fprintf(stderr, "%s\n", load_error);
         if (functions != NULL && functions->logger != NULL) {
             functions->logger(functions->componentEnvironment, name, fmi2Error, "logStatusError", load_error);
-        } else {
-            fprintf(stderr, "%s\n", load_error);
         }
         return NULL;
     }
