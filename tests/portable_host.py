@@ -68,8 +68,8 @@ def run(fmu_dir: Path, name: str) -> dict:
     other.terminate()
     other.freeInstance()
     return {
-        "outputs": dict(zip(outputs, map(repr, values))),
-        "restored": dict(zip(outputs, map(repr, restored))),
+        "outputs": dict(zip(outputs, map(repr, values), strict=True)),
+        "restored": dict(zip(outputs, map(repr, restored), strict=True)),
         "state_bytes": len(bytes(state)),
     }
 
@@ -77,7 +77,7 @@ def run(fmu_dir: Path, name: str) -> dict:
 def main() -> None:
     fmu_dir = Path(sys.argv[1])
     result = {
-        "python": "%d.%d.%d" % sys.version_info[:3],
+        "python": ".".join(map(str, sys.version_info[:3])),
         "towfmu_importable": importlib.util.find_spec("towfmu") is not None,
         "fmus": {name: run(fmu_dir, name) for name in INPUTS},
     }
