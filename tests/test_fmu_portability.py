@@ -18,15 +18,12 @@
 from __future__ import annotations
 
 import json
-import os
-import re
 import shutil
 import subprocess
 import sys
 import zipfile
-from importlib.metadata import version
 from pathlib import Path
-from typing import List, Optional, Tuple
+from typing import List
 
 import pytest
 from raw_host import DISCARD, ERROR, OK, RawFmu, Unzipped
@@ -35,90 +32,8 @@ from towfmu.fmu.catalog import FMUS
 from towfmu.fmu.toolchain import BASELINE, above_baseline, symbol_versions, toolchain
 
 HERE = Path(__file__).resolve().parent
-HOST = HERE / "portable_host.py"
-MINORS = (10, 11, 12, 13)
-VENV_PACKAGES = ["numpy", "lxml", "attrs", "lark"]  # what fmpy's FMI 2 layer imports
-
-
-def _pyenv_root() -> Optional[Path]:
-    if os.environ.get("PYENV_ROOT"):
-        return Path(os.environ["PYENV_ROOT"])
-    if shutil.which("pyenv"):
-        done = subprocess.run(["pyenv", "root"], capture_output=True, text=True)
-        if done.returncode == 0 and done.stdout.strip():
-            return Path(done.stdout.strip())
-    return Path.home() / ".pyenv"
-
-
-def _version_key(path: Path) -> Tuple[int, ...]:
-    return tuple(int(x) for x in re.findall(r"\d+", path.parent.parent.name)[:3])
-
-
-def interpreters() -> List[Tuple[str, Optional[Path], str]]:
-    """(test id, interpreter, reason if absent) for each CPython 3.10-3.13: pyenv's newest patch
-    release of each minor version, and Debian's /usr/bin/python3.X."""
-    root = _pyenv_root()
-    found = []
-    for minor in MINORS:
-        mine = []
-        if root is not None:
-            versions = [
-                p
-                for p in root.glob(f"versions/3.{minor}.*/bin/python3")
-                if re.fullmatch(r"3\.\d+\.\d+", p.parent.parent.name)
-            ]
-            if versions:
-                mine.append((f"pyenv-3.{minor}", max(versions, key=_version_key), ""))
-        system = Path(f"/usr/bin/python3.{minor}")
-        if system.exists():
-            mine.append((f"system-3.{minor}", system, ""))
-        found += mine or [(f"3.{minor}", None, f"no CPython 3.{minor} here (pyenv versions, /usr/bin/python3.{minor})")]
-    return found
-
-
-def _venv_root() -> Path:
-    return Path(os.environ.get("TOWFMU_TEST_VENVS") or Path.home() / ".cache" / "towfmu" / "test-venvs")
-
-
-def fmpy_venv(python: Path, tag: str) -> Path:
-    """The python of a venv of `python` with fmpy (this one's version) and not towfmu, made once."""
-    fmpy = version("fmpy")
-    venv = _venv_root() / f"{tag}-fmpy{fmpy}"
-    ready = venv / ".towfmu-ready"
-    if not ready.exists():
-        shutil.rmtree(venv, ignore_errors=True)
-        venv.parent.mkdir(parents=True, exist_ok=True)
-        steps = [
-            [str(python), "-m", "venv", str(venv)],
-            [
-                str(venv / "bin" / "python"),
-                "-m",
-                "pip",
-                "install",
-                "-q",
-                "--disable-pip-version-check",
-                "--no-deps",
-                f"fmpy=={fmpy}",
-            ],
-            [str(venv / "bin" / "python"), "-m", "pip", "install", "-q", "--disable-pip-version-check", *VENV_PACKAGES],
-        ]
-        for cmd in steps:
-            done = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-            if done.returncode != 0:
-                pytest.skip(
-                    f"cannot make a venv with fmpy for {python}: {' '.join(cmd[2:5])}: {done.stderr.strip()[-400:]}"
-                )
-        ready.write_text(f"{python}\n")
-    return venv / "bin" / "python"
-
-
-def run_host(python: Path, fmu_dir: Path, cwd: Path) -> dict:
-    env = {"PATH": "/usr/bin:/bin", "HOME": str(Path.home())}  # no PYTHONPATH: towfmu must not be found
-    done = subprocess.run(
-        [str(python), str(HOST), str(fmu_dir)], capture_output=True, text=True, cwd=cwd, env=env, timeout=300
-    )
-    assert done.returncode == 0, f"{python}: exit {done.returncode}\n{done.stdout[-2000:]}\n{done.stderr[-3000:]}"
-    return json.loads(done.stdout.strip().splitlines()[-1])
+sys.path.insert(0, str(HERE.parent / "scripts"))
+from fmu_portability import VenvError, fmpy_venv, interpreters, run_host  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -134,7 +49,11 @@ CASES = interpreters()
 def test_the_fmus_run_in_every_cpython_from_310(fmu_dir, reference, tmp_path, tag, python, absent):
     if python is None:
         pytest.skip(absent)
-    result = run_host(fmpy_venv(python, tag), fmu_dir, tmp_path)
+    try:
+        venv = fmpy_venv(python, tag)
+    except VenvError as exc:
+        pytest.skip(str(exc))
+    result = run_host(venv, fmu_dir, tmp_path)
     assert result["towfmu_importable"] is False  # the FMUs carry all they need
     assert result["python"].startswith(tag.split("-")[-1] + ".")
     for name in FMUS:

@@ -21,7 +21,10 @@ from towfmu.system import PAIR_CONNECTIONS, PAIR_INSTANCES, Connection
 DOCUMENTATION_MEMBER = "documentation/index.html"
 
 _HULL = """\
-Sway and yaw of one hull, nondimensional (lengths in ship lengths L, time in T = L/U):
+Sway and yaw of one hull. The equations are the thesis' prime (nondimensional) form, lengths in
+ship lengths L and time in T = L/U; the FMU's variables are SI, as declared (m, s, rad, N), and
+it converts its inputs, states and step with the parameters L, U and rho (with the defaults
+L = 1 m, U = 1 m/s, rho = 2 kg/m3 every factor is 1: SI values are the prime values):
 
   (m - Yvdot) v' - Yrdot r'  = Yv v + (Yr - m u) r + Y_ext
   -Nvdot v' + (Iz - Nrdot) r' = Nv v + Nr r + N_ext
@@ -30,7 +33,11 @@ Sway and yaw of one hull, nondimensional (lengths in ship lengths L, time in T =
 
 The outputs v_dot, r_dot, psi_dot, y_dot are these rates at the current state and inputs; the model
 description declares each as the derivative of its state (the FMI derivative attribute, and
-ModelStructure/Derivatives), so a master can extrapolate the outputs across a step with them.
+ModelStructure/Derivatives, with the states and inputs each depends on), so a master can
+extrapolate the outputs across a step with them.
+
+Signs: y (and v) are positive to starboard, psi and r positive turning to starboard (clockwise seen
+from above), so that y' = u sin(psi) + v cos(psi). Positive gamma: the towline points to starboard.
 
 """
 
@@ -44,6 +51,9 @@ the rudder adds its load:
 
   Y_ext =      T sin(psi + gamma) + Ydelta delta
   N_ext = -xp1 T sin(psi + gamma) + Ndelta delta
+
+A positive rudder angle delta turns the ship to port: with the default (SLICE) coefficients
+Ndelta < 0, so delta > 0 makes r and psi negative (tests/test_fmu_docs.py checks it on this FMU).
 
 Each communication step is integrated with classical RK4 in equal substeps no longer than
 max_substep, the inputs held over the step.""",
@@ -68,7 +78,8 @@ max_substep, the inputs held over the step.""",
   tension    = tension_parameter (constant: the trailing ship's resistance)
 
 The outputs are computed from the current inputs when read (direct feedthrough). A step
-with |sin(gamma)| >= 1 (the towline at or past 90 degrees) fails with an error.""",
+with |sin(gamma)| >= 1 (the towline at or past 90 degrees) cannot be completed: doStep returns
+fmi2Discard and logs why; the instance stays usable (its outputs, fmi2SetFMUstate, fmi2Terminate).""",
     ),
     "Controller": (
         "The autopilot of the leading ship: full-state feedback on the rudder, saturated.",
@@ -145,13 +156,22 @@ def fmu_documentation(spec: FmuSpec, loader: Loader) -> str:
         for n, src, dst, isrc, idst in connection_rows()
         if isrc.split(".")[0] == inst or idst.split(".")[0] == inst
     ]
-    python = loader.python.version if loader.python is not None else "3"
     requirements = (
-        f"The model runs in Python {python} (CPython with its standard library). Nothing else is needed: the "
-        "physics is pure Python and bundled in resources/ with PythonFMU's runtime, so no package has to be "
-        "installed. " + host_requirements(loader) + " The win64 binary is PythonFMU's own, linked against "
-        f"python{python.replace('.', '')}.dll: Windows must find that DLL (a Python {python} on PATH), or the "
-        "FMU fails to load, naming it."
+        "The model runs in CPython 3.10 or later, any version: the Linux binary behind the loader is "
+        "towfmu's wrapper built for CPython's stable ABI (Py_LIMITED_API 3.10), and the bundled code is "
+        "pure Python for 3.10 and later. Nothing else is needed: the physics is bundled in resources/ with "
+        "PythonFMU's runtime, so no package has to be installed. " + host_requirements(loader) + " Linux "
+        "x86-64 with glibc 2.17 or later (the manylinux2014 baseline: RHEL 7 and later, Ubuntu 14.04 and "
+        "later). The win64 binary is PythonFMU's own: it imports python3.dll (CPython's stable-ABI DLL), "
+        "so Windows needs a CPython 3.10 or later whose folder is on PATH, and the Microsoft Visual C++ "
+        "2015-2022 runtime (MSVCP140.dll, VCRUNTIME140_1.dll); without them the FMU fails to load, naming "
+        "the DLL. towfmu's tests run the Linux binaries only."
+    )
+    source = (
+        "The model is that of the thesis on the directional stability of two ships in close-proximity "
+        'towing whose abstract begins "The scope of this thesis is to study the stability of two ships in '
+        'close proximity towing" (SLICE leading, Kaimalino towed; equation numbers as there: the trailing '
+        "ship's sway and yaw 2, 3, the leading ship's 42, 43, the kinematics 8, 9)."
     )
     parts = [
         "<!DOCTYPE html>",
@@ -168,11 +188,14 @@ def fmu_documentation(spec: FmuSpec, loader: Loader) -> str:
         "<h2>Variables</h2>",
         _table(["name", "causality", "variability", "type", "unit", "default", "meaning"], var_rows),
         "<h2>Units</h2>",
-        "<p>Every quantity is nondimensional: L is the ship length, T = L/U the time one ship length takes "
-        "at the towing speed U.</p>",
+        "<p>Every variable has the unit its row gives, as the model description declares it: SI (m, s, rad, "
+        "N, kg/m3), and 1 for the prime (nondimensional) hydrodynamic coefficients, which L, U and rho scale. "
+        "Angles are in radians.</p>",
         _table(["unit", "meaning"], units),
         "<h2>Host requirements</h2>",
         f"<p>{html.escape(requirements)}</p>",
+        "<h2>Source</h2>",
+        f"<p>{html.escape(source)} Licences: documentation/licenses/ (towfmu, MIT; pythonfmu, MIT).</p>",
         "<h2>Connections</h2>",
         f"<p>In the towing pair this FMU is the instance <code>{html.escape(inst)}</code>. Its connections "
         "to the other three FMUs (the pair has 13; the outputs of one step are the inputs of the next):</p>",
