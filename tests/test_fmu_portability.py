@@ -212,3 +212,25 @@ def test_the_towline_past_90_degrees_is_a_discard(fmu_dir):
     assert status == OK and sin_gamma > 1.0
     assert fmu.terminate() == OK
     fmu.free()
+
+
+def test_the_pair_fmus_front_meets_the_baseline_and_its_runtime_is_the_toolboxs(fmu_dir, tmp_path):
+    """The whole-tow FMU: towfmu's front (towfmu_pair.c) meets manylinux2014; behind it the container
+    runtime is fmu-manipulation-toolbox's prebuilt binary, stripped by towfmu but needing GLIBC_2.34
+    (dlopen, pthread_create in libc), which towfmu cannot rebuild: asserted, so that a toolbox
+    release that lowers it is noticed (docs/interoperability.md says so)."""
+    pytest.importorskip("fmu_manipulation_toolbox")
+    if shutil.which("readelf") is None:
+        pytest.skip("no readelf (binutils)")
+    pair = fmu_dir / "unstable_pair.fmu"
+    if not pair.exists():
+        pytest.skip("no pair FMU built")
+    front, runtime = sorted(_binaries(pair, tmp_path), key=lambda p: p.name)  # X.so, X_container.so
+    assert runtime.name.endswith("_container.so")
+    chain = toolchain()
+    if chain is not None and chain.baseline:
+        assert above_baseline(front) == []
+    assert above_baseline(runtime) == ["GLIBC_2.34"]
+    for binary in (front, runtime):
+        sections = subprocess.run(["readelf", "-S", "--wide", str(binary)], capture_output=True, text=True).stdout
+        assert ".symtab" not in sections, binary.name
