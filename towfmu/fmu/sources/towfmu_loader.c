@@ -194,8 +194,6 @@ static void prefix_of(const char *path, char *prefix, size_t size)
     snprintf(prefix, size, "%s", real[0] ? real : "/");
 }
 
-/* One candidate libpython: 0 and *handle, *minor, home filled if it loads, is >= 3.10 and its
- * home holds its standard library; else -1 with why appended to tried. */
 static char building_python[PATH_MAX]; /* from resources/towfmu_python.txt ("" if none) */
 static char building_home[PATH_MAX];
 
@@ -219,6 +217,8 @@ static void read_building_python(const char *binary)
     fclose(file);
 }
 
+/* One candidate libpython: 0 and *handle, *minor, home filled if it loads, is >= 3.10 and its
+ * home holds its standard library; else -1 with why appended to tried. */
 static int try_python(const char *name, void **handle, int *minor, char *home, size_t home_size, char *tried,
                       size_t tried_size)
 {
