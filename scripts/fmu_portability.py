@@ -32,7 +32,7 @@ class VenvError(Exception):
     """A venv with fmpy could not be made for an interpreter (no network, no venv module, ...)."""
 
 
-def _pyenv_root() -> Optional[Path]:
+def pyenv_root() -> Optional[Path]:
     if os.environ.get("PYENV_ROOT"):
         return Path(os.environ["PYENV_ROOT"])
     if shutil.which("pyenv"):
@@ -49,7 +49,7 @@ def _version_key(path: Path) -> Tuple[int, ...]:
 def interpreters() -> List[Tuple[str, Optional[Path], str]]:
     """(test id, interpreter, reason if absent) for each CPython 3.10-3.13: pyenv's newest patch
     release of each minor version, and Debian's /usr/bin/python3.X."""
-    root = _pyenv_root()
+    root = pyenv_root()
     found = []
     for minor in MINORS:
         mine = []

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
@@ -21,6 +22,10 @@ import pytest
 import towfmu.fmu.build as build
 import towfmu.fmu.loader as fmu_loader
 from towfmu.fmu.catalog import FMUS
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "scripts"))
+from fmu_portability import pyenv_root  # noqa: E402
+
 from towfmu.fmu.loader import PYTHON_MEMBER, PYTHONFMU_SUFFIX, compile_loader, find_compiler, python_library
 
 HOST_C = r"""
@@ -215,3 +220,31 @@ def test_without_a_c_compiler_the_build_succeeds_and_says_what_the_fmus_need(mon
     if find_compiler() is not None:
         (outcome,) = build.build_all(tmp_path, ["Controller"])
         assert outcome.built and outcome.loader == ""
+
+
+OLD_HOST = r"""
+import ctypes, sys
+so = ctypes.CDLL(sys.argv[1])
+so.fmi2Instantiate.restype = ctypes.c_void_p
+c = so.fmi2Instantiate(b"old", 1, sys.argv[2].encode(), sys.argv[3].encode(), None, 0, 0)
+print("instance", c)
+"""
+
+
+def test_a_python_host_older_than_310_gets_a_null_instance_and_one_line(fmu_dir, tmp_path):
+    """A CPython 3.9 process (pyenv's, if there is one) loading the FMU through ctypes: NULL, and
+    the line says which Python is needed; the process exits normally."""
+    root = pyenv_root()
+    old = sorted(root.glob("versions/3.9.*/bin/python3")) if root is not None else []
+    if not old:
+        pytest.skip("no CPython 3.9 (pyenv) here")
+    binary, guid, uri, _ = _unpack(fmu_dir / "Towline.fmu", tmp_path / "fmu")
+    (tmp_path / "old_host.py").write_text(OLD_HOST)
+    done = subprocess.run(
+        [str(old[-1]), str(tmp_path / "old_host.py"), str(binary), guid, uri],
+        capture_output=True, text=True, env={"PATH": "/usr/bin:/bin"}, timeout=60,
+    )  # fmt: skip
+    assert done.returncode == 0 and "instance None" in done.stdout, done.stdout + done.stderr
+    (line,) = done.stderr.strip().splitlines()
+    assert line.startswith("towfmu: this FMU needs CPython 3.10 or later; the Python in this process is 3.9.")
+    assert line.endswith(": run it in a newer Python")
