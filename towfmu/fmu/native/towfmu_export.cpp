@@ -131,7 +131,11 @@ private:
 };
 
 std::mutex pyStateMutex;
-std::shared_ptr<PyState> pyState;
+// A plain pointer, deleted by towfmuOnUnload only: no static destructor of its own. (A static
+// std::shared_ptr is destroyed by exit()'s handlers, before the library's destructor function runs,
+// when the library stays loaded to the end, as it does built by zig with -z nodelete; the
+// destructor function then released it a second time and corrupted the heap.)
+PyState* pyState = nullptr;
 
 // ---- the GIL, with a thread state kept per host thread ----
 
@@ -681,7 +685,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     try {
         {
             auto const lock = std::lock_guard{pyStateMutex};
-            if (pyState == nullptr) pyState = std::make_shared<PyState>();
+            if (pyState == nullptr) pyState = new PyState();
         }
         auto instance = std::make_unique<Instance>(
             instanceName ? instanceName : "", resourcePath(fmuResourceLocation), visible == fmi2True, std::move(logger));
@@ -1055,5 +1059,6 @@ fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind, fmi2String
 // The interpreter thread ends when the library is unloaded (as pythonfmu).
 __attribute__((destructor)) static void towfmuOnUnload()
 {
+    delete pyState;
     pyState = nullptr;
 }
