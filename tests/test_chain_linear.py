@@ -8,6 +8,7 @@ one written here from the equations), and sympy.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
@@ -212,8 +213,11 @@ def test_bad_input(kwargs, field):
 # --- the reference ODE --------------------------------------------------------------------------------
 
 
-def test_chain_reference_reproduces_the_pair_reference():
+@pytest.mark.parametrize("initial", [{}, {"y1": 0.3, "psi2": 0.1}])
+def test_chain_reference_reproduces_the_pair_reference(initial):
+    """The unstable case as given, and started far off the track (the rudder saturates at 0.4 rad)."""
     sc = load_scenario(ROOT / "scenarios" / "unstable.json")
+    sc = dataclasses.replace(sc, initial=dict(sc.initial, **initial))
     t = np.linspace(0.0, 60.0, 601)
     ref = solve_reference(sc, t_eval=t)
     tow = sc.towline
@@ -228,6 +232,7 @@ def test_chain_reference_reproduces_the_pair_reference():
     )
     res = solve_chain_reference(ode, chain_initial_state(2, sc.initial), t)
     assert res.completed and set(res.signals) == set(ref.signals)
+    assert (np.abs(ref["delta"]).max() == sc.controller.rudder_limit) == bool(initial)
     for name, values in ref.signals.items():
         np.testing.assert_allclose(res[name], values, rtol=0, atol=1e-10, err_msg=name)
 
