@@ -151,7 +151,9 @@ def test_run_writes_margins_and_sensitivities(tmp_path: Path) -> None:
     assert marg["least_damped_mode"]["ship"] == "trailing"
     ranked = data["sensitivities"]["ranked"]
     assert len(ranked) == len(sensitivity_parameters(_scenario("unstable")))
-    assert ranked[0]["parameter"] == "tc"
+    names = [r["parameter"] for r in ranked]
+    assert names[:2] == ["speed", "tc"]  # the tow's speed (T and TC held in their own units), then TC
+    assert "leading.u" not in names and "trailing.u" not in names
 
 
 def test_docs_margins_block_is_the_printout(stable_margins) -> None:

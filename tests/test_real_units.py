@@ -322,25 +322,37 @@ def test_sweep_and_region_on_si_specs(tmp_path: Path) -> None:
     from towfmu.studies.spec import load_spec
     from towfmu.studies.sweep import run_sweep
 
+    from towfmu.presentation import axis_label
+    from towfmu.studies.results_io import write_sweep
+
     spec = load_spec(ROOT / "scenarios" / "studies" / "mariner_tc.json")
-    assert spec.vary.parameter.unit == "s" and spec.vary.parameter.label.endswith("[s]")
+    units = spec.base.user_units
+    assert axis_label(spec.vary.parameter, units).endswith("[s]")
     result = run_sweep(spec)
-    (crossing,) = result.zero_crossings()[1]  # tension 58 kN
-    tc = crossing["value"]
+    write_sweep(result, tmp_path, plot=False)
+    written = json.loads((tmp_path / "sweep.json").read_text())
+    (crossing,) = written["curves"][1]["zero_crossings"]  # tension 58 kN
+    assert written["curves"][1]["series"] == {"tension": pytest.approx(58000.0, rel=1e-12)}
+    assert written["units"]["tc"] == "s" and written["units"]["degree_of_stability"] == "1/s"
+    tc = crossing["value"]  # seconds
     base = load_scenario(ROOT / "scenarios" / "mariner_tow.json")
     for t, sign in ((tc - 0.5, -1), (tc + 0.5, 1)):
         d = json.loads(json.dumps(base.source))
         d["controller"] = {"time_constant": t, "rudder_limit": d["controller"]["rudder_limit"]}
         assert np.sign(eigenvalues_per_second(parse_scenario(d)).real.max()) == sign
-    k = list(spec.vary.values).index(60.0)
-    assert result.degree[1, k] == pytest.approx(eigenvalues_per_second(base).real.max(), rel=1e-9)
+    k = int(np.argmin(np.abs(spec.vary.values * units.parameter_factor("tc") - 60.0)))
+    rows = [r.split(",") for r in (tmp_path / "sweep.csv").read_text().splitlines()[1:]]
+    row = [r for r in rows if float(r[0]) == pytest.approx(58000.0) and float(r[1]) == pytest.approx(60.0)][0]
+    assert float(row[2]) == pytest.approx(eigenvalues_per_second(base).real.max(), rel=1e-9)
+    assert result.degree[1, k] * units.factor("rate") == pytest.approx(eigenvalues_per_second(base).real.max(), rel=1e-9)
 
 
 def test_cosim_sweep_on_si_spec_agrees_with_closed_form(fmu_dir) -> None:
     from towfmu.studies.parameters import AnalyticModel, CosimModel
 
     base = load_scenario(ROOT / "scenarios" / "mariner_tow.json")
-    values = {"tension": np.array([40000.0, 80000.0]), "length": np.array([150.0, 400.0])}
+    u = base.user_units  # the models take the model's units
+    values = {"tension": np.array([40000.0, 80000.0]) / u.factor("force"), "length": np.array([150.0, 400.0]) / u.factor("length")}
     cosim = CosimModel(base, str(fmu_dir))
     try:
         d_c = cosim.degree(values)
@@ -374,12 +386,14 @@ def test_worked_example_numbers_in_the_docs() -> None:
     assert f"degree of stability {crit.real:+.2e} 1/s" in doc
     assert f"period of about {2 * math.pi / abs(crit.imag):.0f} s" in doc
     assert f"{base.scale.time:.1f} s the ship takes" in doc
+    seconds = base.scale.time  # the studies run in the model's units (L/U)
     sweep = run_sweep(load_spec(ROOT / "scenarios" / "studies" / "mariner_tc.json"))
-    zc = sweep.zero_crossings()
+    zc = [[c["value"] * seconds for c in curve] for curve in sweep.zero_crossings()]
     assert zc[0] == [] and max(sweep.degree[0]) > 0 and min(sweep.degree[0]) > 0  # 40 kN: unstable throughout
-    assert f"stable below TC = {zc[1][0]['value']:.1f} s" in doc and f"stable below {zc[2][0]['value']:.1f} s" in doc
+    assert f"stable below TC = {zc[1][0]:.1f} s" in doc and f"stable below {zc[2][0]:.1f} s" in doc
     region = find_region(load_spec(ROOT / "scenarios" / "studies" / "mariner_region.json"))
-    assert f"from {region.value[0]:.0f} s at 50 m to {region.value[-1]:.0f} s at 600 m" in doc
+    tcs = region.value * seconds
+    assert f"from {tcs[0]:.0f} s at 50 m to {tcs[-1]:.0f} s at 600 m" in doc
 
 
 def test_si_scenario_through_an_ssp_package(fmu_dir, tmp_path: Path) -> None:

@@ -15,8 +15,8 @@ import numpy as np
 
 from towfmu.linear.closed_form import STATE_ORDER, coupled_matrix
 from towfmu.linear.criteria import ClassicalVerdict, classical_criteria
-from towfmu.linear.eigen import EigenAnalysis, eigen_analysis, format_table
-from towfmu.physics.units import Scale
+from towfmu.linear.eigen import EigenAnalysis, eigen_analysis
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Scale, Units
 from towfmu.scenario import Scenario
 
 LINEARIZE_CHOICES = ("cosim", "analytic", "both")
@@ -37,58 +37,20 @@ class StabilityReport:
     extraction: Optional[object] = None  # towfmu.extract.LinearModel
     margins: Optional[object] = None  # towfmu.nonlinear.margins.Margins, attached by the caller
     sensitivities: Optional[object] = None  # towfmu.studies.sensitivity.Sensitivities, attached by the caller
-    scale: Optional[Scale] = None  # an SI scenario's (L, U, rho); None for a nondimensional one
+
+    units: Units = NONDIMENSIONAL_UNITS  # the scenario's (SI or nondimensional), for the text and JSON
+    state_order = STATE_ORDER
+
+    @property
+    def scale(self) -> Optional[Scale]:
+        """An SI scenario's (L, U, rho); None for a nondimensional one."""
+        return self.units.scale if self.units.si else None
 
     def to_json_dict(self) -> dict:
-        a = self.analysis
-        out = {
-            "state_order": list(STATE_ORDER),
-            "jacobian": self.jacobian.tolist(),
-            "eigenvalues": [[float(z.real), float(z.imag)] for z in a.eigenvalues],
-            "degree_of_stability": float(a.degree_of_stability),
-            "stable": bool(a.stable),
-            "verdict": a.verdict,
-            "method": self.method,
-            "analytic_jacobian": None if self.analytic_jacobian is None else self.analytic_jacobian.tolist(),
-            "max_abs_difference": self.max_abs_difference,
-            "modes": [m.to_json_dict() for m in a.modes],
-            "classical_criteria": {
-                "xp2": self.classical.xp2,
-                "nv_over_yv": self.classical.nv_over_yv,
-                "attachment_ok": self.classical.attachment_ok,
-                "alpha1": self.classical.alpha1,
-                "alpha2": self.classical.alpha2,
-                "critical_tension": self.classical.critical_tension,
-                "tension_ok": self.classical.tension_ok,
-                "stable": self.classical.stable,
-            },
-        }
-        if self.scale is not None:
-            per_second = self.scale.factor("1/s")  # a rate per L/U, in 1/s
-            out["reference_length_m"] = self.scale.length
-            out["speed_m_s"] = self.scale.speed
-            out["water_density_kg_m3"] = self.scale.density
-            out["eigenvalues_per_second"] = [
-                [float(z.real) * per_second, float(z.imag) * per_second] for z in a.eigenvalues
-            ]
-            out["degree_of_stability_per_second"] = float(a.degree_of_stability) * per_second
-            if self.analytic_jacobian is not None and self.extraction is not None:
-                out["max_eigenvalue_difference_per_second"] = self.eigenvalue_difference() * per_second
-        if self.extraction is not None:
-            x = self.extraction
-            out["extraction"] = {
-                "method": x.method,
-                "perturbation": x.perturbation,
-                "error_estimate": x.error_estimate,
-                "perturbation_disagreement": x.perturbation_disagreement,
-                "warnings": list(x.warnings),
-                "wall_time_s": x.wall_time,
-            }
-        if self.margins is not None:
-            out["margins"] = self.margins.to_json_dict()
-        if self.sensitivities is not None:
-            out["sensitivities"] = self.sensitivities.to_json_dict()
-        return out
+        """``linear.json`` (:func:`towfmu.presentation.analyses.stability_json`)."""
+        from towfmu.presentation.analyses import stability_json
+
+        return stability_json(self, self.units)
 
     def eigenvalue_difference(self) -> float:
         """The largest distance from an eigenvalue of the verdict's Jacobian to the nearest one of the
@@ -99,37 +61,10 @@ class StabilityReport:
         return float(max(np.min(np.abs(ref - z)) for z in self.analysis.eigenvalues))
 
     def format(self) -> str:
-        lines = [f"linearised at straight-line towing ({self.method}):", format_table(self.analysis)]
-        if self.scale is not None:
-            per_second = self.scale.factor("1/s")
-            lines.append(
-                f"rates above per L/U = {self.scale.time:.6g} s (L = {self.scale.length:g} m, U = "
-                f"{self.scale.speed:g} m/s): degree of stability "
-                f"{self.analysis.degree_of_stability * per_second:.6e} 1/s"
-            )
-        if self.max_abs_difference is not None:
-            lines.append(f"co-simulation vs closed-form Jacobian: largest difference {self.max_abs_difference:.3e}")
-            if self.scale is not None:
-                lines.append(
-                    "co-simulation vs closed-form eigenvalues: largest difference "
-                    f"{self.eigenvalue_difference() * self.scale.factor('1/s'):.3e} 1/s"
-                )
-        if self.extraction is not None:
-            for w in self.extraction.warnings:
-                lines.append(f"warning: {w}")
-        lines.append(self.classical.describe())
-        coupled = self.analysis.verdict
-        if self.classical.stable and coupled == "unstable":
-            lines.append("=> the classical criteria call this case stable; the coupled pair is UNSTABLE")
-        else:
-            lines.append(
-                f"=> coupled verdict: {coupled}; classical verdict: {'stable' if self.classical.stable else 'unstable'}"
-            )
-        if self.sensitivities is not None:
-            lines.append(self.sensitivities.format(top=6))
-        if self.margins is not None:
-            lines.append(self.margins.format())
-        return "\n".join(lines)
+        """The lines ``towfmu run`` prints (:func:`towfmu.presentation.analyses.stability_text`)."""
+        from towfmu.presentation.analyses import stability_text
+
+        return stability_text(self, self.units)
 
 
 def analytic_jacobian(scenario: Scenario) -> np.ndarray:
@@ -181,7 +116,7 @@ def stability_report(
         diff,
         classical,
         extraction,
-        scale=scenario.scale if scenario.is_si else None,
+        units=scenario.user_units,
     )
 
 

@@ -15,14 +15,14 @@ by TC, the type of the nearest Hopf point in TC (the first Lyapunov coefficient 
 normal form's estimate of the basin edge (the unstable cycle's amplitude at the scenario's
 eigenvalue); and one sentence in words.
 
-Units: the model's nondimensional units (lengths in ship lengths L, times in L / U). Every
-printed value goes through :func:`format_value`, the one place a unit conversion plugs in.
+Units: the model's nondimensional units throughout (lengths in L, times in L/U, rates per L/U);
+the attachment points are scanned over [0, the ship's own length]. Text and JSON in the scenario's
+units are written by :mod:`towfmu.presentation.analyses` (``Margins.units`` says which).
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
 from typing import Any, Optional
 
@@ -30,6 +30,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from towfmu.output.results import MIN_PERIODS
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
+from towfmu.presentation import analyses as text
+from towfmu.presentation.analyses import format_change
+from towfmu.presentation.quantities import parameter_value_text
 
 __all__ = [
     "MARGIN_PARAMETERS",
@@ -54,41 +58,18 @@ SCAN_POINTS = 241
 #: Factor of the geometric scan range of TC, T and l around the scenario's value: [v/F, v*F].
 RANGE_FACTOR = 20.0
 
-_UNITS = {"tc": "T", "tension": "", "length": "L", "xp1": "L", "xp2": "L"}
-_SYMBOLS = {"tc": "TC", "tension": "T", "length": "l", "xp1": "xp1", "xp2": "xp2"}
-#: How a change of each parameter reads: (increasing past, decreasing below).
-_PHRASES = {
-    "tc": ("slowing the autopilot past {}", "quickening the autopilot below {}"),
-    "tension": ("raising the tension past {}", "lowering the tension below {}"),
-    "length": ("lengthening the towline past {}", "shortening the towline below {}"),
-    "xp1": ("moving the leading ship's towing point aft past {}", "moving the leading ship's towing point forward past {}"),
-    "xp2": ("moving the trailing ship's towing point forward past {}", "moving the trailing ship's towing point aft past {}"),
-}  # fmt: skip
-
-
-def format_change(x: Optional[float]) -> str:
-    """A relative change in percent with two significant digits: ``+8.4 %``, ``-17 %``, ``+0.026 %``
-    (``from 0`` for a parameter whose scenario value is 0)."""
-    if x is None:
-        return "from 0"
-    v = 100.0 * x
-    return f"{v:+.0f} %" if abs(v) >= 100.0 else f"{v:+.2g} %"
-
 
 def format_value(name: str, value: float, digits: int = 4) -> str:
-    """``"TC = 1.535"``, ``"l = 0.9 L"``: a parameter value in the model's units [nondimensional]."""
-    unit = _UNITS.get(name, "")
-    text = f"{_SYMBOLS.get(name, name)} = {value:.{digits}g}"
-    return f"{text} {unit}" if unit and name != "tc" else text
+    """``"TC = 1.535"``, ``"l = 0.9 L"``: a parameter value in the thesis' nondimensional form."""
+    return parameter_value_text(name, value, NONDIMENSIONAL_UNITS, digits)
 
 
-def scan_grid(name: str, value: float) -> NDArray[np.float64]:
-    """The scan of one parameter around its scenario value: geometric over [v/20, 20 v] for TC, T,
-    l; the attachment range [0, 1] ship lengths for xp1, xp2. Strictly increasing, SCAN_POINTS."""
+def scan_grid(name: str, value: float, own_length: float = 1.0) -> NDArray[np.float64]:
+    """The scan of one parameter around its scenario value [model units]: geometric over [v/20, 20 v]
+    for TC, T, l; the attachment range [0, own_length] (the ship's own length in L, 1 for the thesis'
+    ships) for xp1, xp2. Strictly increasing, SCAN_POINTS."""
     if name in ("xp1", "xp2"):
-        from towfmu.scenario import ATTACHMENT_RANGE
-
-        return np.linspace(ATTACHMENT_RANGE[0], ATTACHMENT_RANGE[1], SCAN_POINTS)
+        return np.linspace(0.0, own_length, SCAN_POINTS)
     return np.geomspace(value / RANGE_FACTOR, value * RANGE_FACTOR, SCAN_POINTS)
 
 
@@ -105,15 +86,9 @@ class Crossing:
     frequency: float
     change: Optional[float]
 
-    def to_json_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
-        return {
-            "value": self.value,
-            "direction": "stable->unstable" if self.direction > 0 else "unstable->stable",
-            "frequency": self.frequency,
-            "relative_change": self.change,
-            "kind": "hopf" if self.frequency > 0.0 else "divergence",
-        }
+    def to_json_dict(self, name: str = "", units: Units = NONDIMENSIONAL_UNITS) -> dict[str, Any]:
+        """JSON-ready (:func:`towfmu.presentation.analyses.crossing_json`)."""
+        return text.crossing_json(self, name, units)
 
 
 @dataclass(frozen=True)
@@ -129,40 +104,13 @@ class Margin:
     above: Optional[Crossing]
     crossings: tuple[Crossing, ...]
 
-    @property
-    def unit(self) -> str:
-        """The unit symbol (L ship lengths, T time units, '' nondimensional tension)."""
-        return _UNITS.get(self.parameter, "")
+    def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
+        """One line, e.g. ``TC = 1: below none in [0.05, 1]; above 1.0835 (+8.4 %, Hopf)``."""
+        return text.margin_text(self, units)
 
-    def describe(self) -> str:
-        """One line, e.g. ``TC = 1: above 1.0835 (+8.4 %, stable->unstable); below: none in [0.05, 1]``."""
-
-        def side(c: Optional[Crossing], lo: float, hi: float) -> str:
-            if c is None:
-                return f"none in [{lo:.4g}, {hi:.4g}]"
-            kind = "Hopf" if c.frequency > 0.0 else "divergence"
-            return f"{c.value:.10g} ({format_change(c.change)}, {kind})"
-
-        lo, hi = self.range
-        return (
-            f"{format_value(self.parameter, self.value)}: below {side(self.below, lo, self.value)}; "
-            f"above {side(self.above, self.value, hi)}"
-        )
-
-    def to_json_dict(self) -> dict[str, Any]:
+    def to_json_dict(self, units: Units = NONDIMENSIONAL_UNITS) -> dict[str, Any]:
         """JSON-ready; a missing side is ``null`` with ``below_text``/``above_text`` saying so."""
-        lo, hi = self.range
-        return {
-            "parameter": self.parameter,
-            "unit": self.unit,
-            "value": self.value,
-            "range": [lo, hi],
-            "below": None if self.below is None else self.below.to_json_dict(),
-            "above": None if self.above is None else self.above.to_json_dict(),
-            "below_text": None if self.below is not None else f"none in [{lo:.6g}, {self.value:.6g}]",
-            "above_text": None if self.above is not None else f"none in [{self.value:.6g}, {hi:.6g}]",
-            "crossings": [c.to_json_dict() for c in self.crossings],
-        }
+        return text.margin_json(self, units)
 
 
 @dataclass(frozen=True)
@@ -179,26 +127,13 @@ class LeastDampedMode:
     ship: str
     share: dict[str, float]
 
-    def describe(self) -> str:
+    def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
         """One line."""
-        z = self.eigenvalue
-        per = f", period {self.period:.4g} T" if self.period else " (real: no oscillation)"
-        return (
-            f"least-damped mode {z.real:+.4g} {z.imag:+.4g}i: damping ratio {self.damping_ratio:.4g}{per}; "
-            f"the {self.ship} ship moves most ({self.share.get(self.ship, 0.0):.0%} of the mode)"
-        )
+        return text.mode_text(self, units)
 
-    def to_json_dict(self) -> dict[str, Any]:
+    def to_json_dict(self, units: Units = NONDIMENSIONAL_UNITS) -> dict[str, Any]:
         """JSON-ready."""
-        return {
-            "eigenvalue": [self.eigenvalue.real, self.eigenvalue.imag],
-            "damping_ratio": self.damping_ratio,
-            "period": self.period,
-            "time_constant": self.time_constant,
-            "ship": self.ship,
-            "share": dict(self.share),
-            "min_run_for_envelope": None if self.period is None else MIN_PERIODS * self.period,
-        }
+        return text.mode_json(self, units, MIN_PERIODS)
 
 
 @dataclass(frozen=True)
@@ -217,31 +152,19 @@ class HopfMargin:
     basin_edge: Optional[dict[str, float]]
     saturates: bool
 
-    def describe(self) -> str:
+    def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
         """One line."""
-        text = f"nearest Hopf point TC = {self.tc:.6g} ({self.kind}, l1 = {self.l1:+.4g}, period {self.period:.4g} T)"
-        if self.basin_edge is not None:
-            text += f"; normal-form basin edge y1 = {self.basin_edge['y1']:.3g} L (unstable cycle" + (
-                ", rudder saturates on it: an overestimate)" if self.saturates else ")"
-            )
-        return text
+        return text.hopf_text(self, units)
 
-    def to_json_dict(self) -> dict[str, Any]:
+    def to_json_dict(self, units: Units = NONDIMENSIONAL_UNITS) -> dict[str, Any]:
         """JSON-ready."""
-        return {
-            "tc": self.tc,
-            "kind": self.kind,
-            "l1": self.l1,
-            "period": self.period,
-            "basin_edge": None if self.basin_edge is None else {k: float(v) for k, v in self.basin_edge.items()},
-            "basin_edge_y1": None if self.basin_edge is None else float(self.basin_edge["y1"]),
-            "rudder_saturates_on_edge": self.saturates,
-        }
+        return text.hopf_json(self, units)
 
 
 @dataclass
 class Margins:
-    """Everything :func:`compute_margins` finds (nondimensional units; see the module docstring)."""
+    """Everything :func:`compute_margins` finds (nondimensional; see the module docstring); ``units``
+    the scenario's, in which :meth:`format`, :attr:`sentence` and :meth:`to_json_dict` present it."""
 
     scenario: str
     degree_of_stability: float
@@ -249,32 +172,21 @@ class Margins:
     margins: dict[str, Margin]
     mode: LeastDampedMode
     hopf: Optional[HopfMargin]
-    sentence: str
     notes: list[str] = field(default_factory=list)
+    units: Units = NONDIMENSIONAL_UNITS
+
+    @property
+    def sentence(self) -> str:
+        """The margins in one sentence, in the scenario's units."""
+        return text.margins_sentence(self, self.units)
 
     def format(self) -> str:
-        """The lines ``towfmu.run`` prints."""
-        lines = ["margins (closed form; each parameter alone, the others held):"]
-        lines += [f"  {m.describe()}" for m in self.margins.values()]
-        lines.append(f"  {self.mode.describe()}")
-        if self.hopf is not None:
-            lines.append(f"  {self.hopf.describe()}")
-        lines += [f"  note: {n}" for n in self.notes]
-        lines.append(f"=> {self.sentence}")
-        return "\n".join(lines)
+        """The lines ``towfmu run`` prints."""
+        return text.margins_text(self, self.units)
 
     def to_json_dict(self) -> dict[str, Any]:
-        """JSON-ready (``linear.json``'s ``margins``)."""
-        return {
-            "degree_of_stability": self.degree_of_stability,
-            "verdict": self.verdict,
-            "parameters": {k: m.to_json_dict() for k, m in self.margins.items()},
-            "least_damped_mode": self.mode.to_json_dict(),
-            "hopf": None if self.hopf is None else self.hopf.to_json_dict(),
-            "sentence": self.sentence,
-            "notes": list(self.notes),
-            "units": "nondimensional (L ship lengths, T = L/U time units)",
-        }
+        """JSON-ready (``linear.json``'s ``margins``), in the scenario's units."""
+        return text.margins_json(self, self.units, MIN_PERIODS)
 
 
 def least_damped_mode(matrix: NDArray[np.float64]) -> LeastDampedMode:
@@ -295,10 +207,10 @@ def least_damped_mode(matrix: NDArray[np.float64]) -> LeastDampedMode:
     )
 
 
-def _margin(model: Any, name: str, value: float) -> Margin:
+def _margin(model: Any, name: str, value: float, own_length: float = 1.0) -> Margin:
     from towfmu.studies.crossing import crossings
 
-    y = scan_grid(name, value)
+    y = scan_grid(name, value, own_length)
     _, _, roots, sign, freq = crossings(model, {}, name, y)
     found = tuple(
         Crossing(float(r), int(s), float(f), float(r / value - 1.0) if value != 0.0 else None)
@@ -330,37 +242,19 @@ def _hopf(scenario: Any, tc_margin: Margin, eigenvalue: complex, degree: float) 
     return HopfMargin(point.tc, point.kind, point.l1, point.period, edge, saturates)
 
 
-def _sentence(verdict: str, margins: Mapping[str, Margin], fmt: Callable[[str, float], str]) -> str:
-    phrases = []
-    for m in margins.values():
-        up, down = _PHRASES[m.parameter]
-        for c, phrase in ((m.above, up), (m.below, down)):
-            if c is not None:
-                phrases.append(phrase.format(f"{fmt(m.parameter, c.value)} ({format_change(c.change)})"))
-    if verdict == "marginal":
-        return "marginal: the tow sits on the stability boundary (degree of stability within 1e-9 of zero)"
-    target = "unstable" if verdict == "stable" else "stable"
-    names = ", ".join(_SYMBOLS[m] for m in margins)
-    if not phrases:
-        return f"{verdict}; no change of {names} alone within the ranges scanned makes it {target}"
-    body = phrases[0] if len(phrases) == 1 else ", ".join(phrases[:-1]) + " or " + phrases[-1]
-    return f"{verdict}; {body} makes it {target}"
-
-
 def compute_margins(
     scenario: Any,
     parameters: tuple[str, ...] = MARGIN_PARAMETERS,
-    fmt: Callable[[str, float], str] = format_value,
     hopf: bool = True,
 ) -> Margins:
     """The margins of ``scenario`` (a :class:`towfmu.scenario.Scenario`) on the closed form.
 
     parameters: which of :data:`MARGIN_PARAMETERS` (``tc`` is skipped for a controller given by
-    fixed gains); fmt: name, value -> text (the unit conversion hook); hopf: also the nearest Hopf
+    fixed gains); hopf: also the nearest Hopf
     point's type and the normal-form basin edge (TC controllers). Nondimensional throughout.
     """
     from towfmu.linear.stability import analytic_jacobian
-    from towfmu.studies.parameters import AnalyticModel, base_value
+    from towfmu.studies.parameters import AnalyticModel, attachment_limit, base_value
 
     model = AnalyticModel(scenario)
     A = analytic_jacobian(scenario)
@@ -374,14 +268,15 @@ def compute_margins(
         if value is None:
             notes.append("the controller is given by fixed gains: no TC margin (see the gains' sensitivities)")
             continue
-        out[name] = _margin(model, name, float(value))
+        own = attachment_limit(scenario, name) if name in ("xp1", "xp2") else 1.0
+        out[name] = _margin(model, name, float(value), own)
     hp = None
     if hopf and "tc" in out:
         try:
             hp = _hopf(scenario, out["tc"], mode.eigenvalue, degree)
         except Exception as exc:  # the normal form is a refinement: say why it is missing, keep the margins
             notes.append(f"no normal form at the nearest Hopf point: {exc}")
-    return Margins(scenario.name, degree, verdict, out, mode, hp, _sentence(verdict, out, fmt), notes)
+    return Margins(scenario.name, degree, verdict, out, mode, hp, notes, scenario.user_units)
 
 
 def attach_margins(report: Any, scenario: Any) -> Any:

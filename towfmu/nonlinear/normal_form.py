@@ -14,7 +14,7 @@ from towfmu.errors import ScenarioError
 from towfmu.names import STATE_ORDER
 from towfmu.scenario import Controller, Scenario
 from towfmu.studies.crossing import crossings
-from towfmu.studies.parameters import AnalyticModel, model_values
+from towfmu.studies.parameters import AnalyticModel
 
 # --------------------------------------------------------------------------- linear and normal form
 
@@ -62,10 +62,8 @@ def critical_time_constant(
     direction +1 for stable below / unstable above, -1 for the reverse; the shared crossing finder
     (:func:`towfmu.studies.crossing.crossings`) on a geometric grid of ``n`` points, to 1e-12."""
     tcs = np.geomspace(tc_range[0], tc_range[1], n)
-    # The model takes its base's units (seconds for an SI scenario); this function's TC is the model's.
-    per_model_unit = 1.0 / float(model_values(scenario, {"tc": 1.0})["tc"])
-    _, _, roots, sign, _ = crossings(AnalyticModel(scenario), {}, "tc", tcs * per_model_unit)
-    return [(float(r / per_model_unit), int(d)) for r, d in zip(roots, sign, strict=True)]
+    _, _, roots, sign, _ = crossings(AnalyticModel(scenario), {}, "tc", tcs)
+    return [(float(r), int(d)) for r, d in zip(roots, sign, strict=True)]
 
 
 def _multilinear(f: Any, h: float) -> tuple[Any, Any]:

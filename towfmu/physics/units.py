@@ -198,21 +198,50 @@ PARAMETER_KINDS: Dict[str, str] = {
     "xp2": "length",
     "speed": "speed",
 }
+#: Kind of each signal of a run (the pair's states by their thesis names, the rudder and towline angles).
+SIGNAL_KINDS: Dict[str, str] = {
+    **{f"{s}{i}": k for s, k in STATE_KINDS.items() for i in ("1", "2")},
+    "delta": "angle",
+    "gamma": "angle",
+}
+#: The kind of a prime ship coefficient as a study parameter: prime, on the ship's own length (SI)
+#: or on the reference length (nondimensional); see :meth:`Units.parameter_factor`.
+COEFFICIENT_KIND = "coefficient"
 for _k in KINDS.values():
     assert _k.si_unit in _SCALE_EXPONENTS, _k
 
 
+def parameter_kind(name: str) -> str:
+    """The kind of a study parameter (``tension``, ``tc``, ``speed``, ``leading.Yv``, ``gain.k_v``,
+    ...): a key of :data:`KINDS`, or :data:`COEFFICIENT_KIND` for a ship coefficient."""
+    if name in PARAMETER_KINDS:
+        return PARAMETER_KINDS[name]
+    if name.startswith("gain."):
+        return GAIN_KINDS[name[5:]]
+    if name.startswith(("leading.", "trailing.")):
+        return COEFFICIENT_KIND
+    raise KeyError(f"no kind for parameter {name!r}")
+
+
+def speed_power(kind: str) -> int:
+    """The power of the speed U in a kind's scale (a time scales as U^-1, a force as U^2, ...)."""
+    return _SCALE_EXPONENTS[KINDS[kind].si_unit][1]
+
+
 @dataclass(frozen=True)
 class Units:
-    """A scenario's units at the boundary: the scale and whether the user speaks SI.
+    """A scenario's units at the boundary: the scale, whether the user speaks SI, and the ships'
+    own lengths [m] (an SI scenario gives each ship's coefficients on its own length).
 
     Analyses hand out nondimensional numbers; ``to_user`` turns one into the scenario's units
     (SI through the scale, or unchanged for the thesis' nondimensional form), ``from_user`` the
-    other way, ``unit`` names the unit a value of that kind is shown in.
+    other way, ``unit`` names the unit a value of that kind is shown in. ``parameter_*`` do the
+    same for a study parameter by its name (ship coefficients included).
     """
 
     scale: Scale = NONDIMENSIONAL
     si: bool = False
+    ship_lengths: tuple = (1.0, 1.0)
 
     def kind(self, kind: str) -> Kind:
         try:
@@ -234,6 +263,29 @@ class Units:
 
     def from_user(self, value: float, kind: str) -> float:
         return value / self.factor(kind)
+
+    def own_length(self, ship: str) -> float:
+        """A ship's own length in the model's length unit (1 for the reference ship)."""
+        own = self.ship_lengths[0 if ship == "leading" else 1]
+        return own / self.scale.length
+
+    def parameter_factor(self, name: str) -> float:
+        """User value per model value of the study parameter ``name``: a ship coefficient of an SI
+        scenario is prime on its ship's own length, (L/L_own)^k times the model's (on L)."""
+        kind = parameter_kind(name)
+        if kind != COEFFICIENT_KIND:
+            return self.factor(kind)
+        if not self.si:
+            return 1.0
+        ship, coefficient = name.split(".", 1)
+        return (1.0 / self.own_length(ship)) ** LENGTH_POWERS[coefficient]
+
+    def parameter_unit(self, name: str) -> str:
+        """The unit label of a study parameter (``-`` or ``1`` for a prime coefficient)."""
+        kind = parameter_kind(name)
+        if kind == COEFFICIENT_KIND:
+            return f"prime on the {name.split('.', 1)[0]} ship's length" if self.si else "-"
+        return self.unit(kind)
 
 
 #: The thesis' nondimensional units.

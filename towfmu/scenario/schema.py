@@ -208,7 +208,7 @@ class Scenario:
     def user_units(self) -> Units:
         """The scenario's own units at the boundary (SI through ``scale``, or nondimensional):
         every reader and presenter converts with it (:class:`towfmu.physics.units.Units`)."""
-        return Units(self.scale, self.is_si)
+        return Units(self.scale, self.is_si, tuple(self.ship_lengths))
 
     def with_changes(self, **changes: Any) -> Scenario:
         """A re-validated copy with some fields replaced (``source`` is rebuilt).

@@ -10,7 +10,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from towfmu.scenario import Scenario
 from towfmu.studies.crossing import DIRECTIONS, crossings
-from towfmu.studies.parameters import AnalyticModel, model_values, parameter
+from towfmu.studies.parameters import AnalyticModel, parameter
 
 # --------------------------------------------------------------------------- classical criteria
 
@@ -22,7 +22,6 @@ def classical_stable(base: Scenario, values: Mapping[str, ArrayLike]) -> NDArray
     """
     from towfmu.linear.criteria import classical_criteria_arrays
 
-    values = model_values(base, values)  # SI values of an SI base, in the model's units
     trail: dict[str, Any] = dict(base.trailing.coefficients(), name="trailing")
     geo = {"tension": base.towline.tension, "length": base.towline.length, "xp2": base.towline.attachment_trailing}
     for name, v in values.items():

@@ -29,10 +29,11 @@ nondimensional time; positive is unstable) at a batch of points:
 Both take ``values``: a mapping canonical name -> array; the arrays broadcast against each other, and
 every parameter not given keeps its base-scenario value.
 
-An SI base scenario (``"units": "SI"``) takes its parameters in SI: ``tension`` [N], ``length``,
-``xp1``, ``xp2`` [m], ``tc`` [s], a ship's coefficients prime on that ship's own length; the models
-convert them to the nondimensional model underneath (:func:`model_values`) and give the degree of
-stability and the critical frequency per second.
+Analyses work in the model's nondimensional units only, whatever units the scenario is written in:
+every value here is on the reference length L (a ship coefficient prime on L, lengths in L, times
+in L/U) and every degree of stability and frequency is per L/U. Reading a spec or a command-line
+value in a scenario's units, and presenting a result in them, is the boundaries' job
+(:meth:`towfmu.physics.units.Units.parameter_factor`, :mod:`towfmu.presentation`).
 """
 
 from __future__ import annotations
@@ -53,7 +54,6 @@ from towfmu.control.gains import pole_placement_gains
 from towfmu.errors import ScenarioError
 from towfmu.linear.closed_form import coupled_matrix
 from towfmu.physics.ships import HULL_COEFFICIENT_NAMES, RUDDER_COEFFICIENT_NAMES
-from towfmu.physics.units import LENGTH_POWERS
 from towfmu.scenario import ATTACHMENT_RANGE, Controller, Scenario, parse_scenario
 
 __all__ = [
@@ -65,15 +65,13 @@ __all__ = [
     "ModelSpec",
     "Parameter",
     "apply_to_scenario",
+    "attachment_limit",
     "base_value",
     "closed_form_inputs",
     "critical_eigenvalue",
     "get_model",
     "known_parameters_text",
-    "model_values",
     "parameter",
-    "parameter_of",
-    "rate_factor",
 ]
 
 #: The evaluation methods: the closed form (default) and the co-simulation extractor.
@@ -203,53 +201,13 @@ def parameter(name: Any, field: str = "parameter") -> Parameter:
     raise ScenarioError(field, f"unknown parameter {name!r}; {hint}{known_parameters_text()}")
 
 
-#: SI units of the geometry parameters of an SI base.
-SI_UNITS = {"tension": "N", "length": "m", "xp1": "m", "xp2": "m", "tc": "s"}
-
-
-def _si_factor(base: Scenario, p: Parameter) -> float:
-    """SI value per model value of a parameter of an SI base (1 for a nondimensional base)."""
-    if not base.is_si:
-        return 1.0
-    if p.ship is not None:
-        own = base.ship_lengths[0 if p.ship == "leading" else 1]
-        return (base.scale.length / own) ** LENGTH_POWERS[p.coefficient or ""]
-    return base.scale.factor(SI_UNITS[p.name])
-
-
-def parameter_of(base: Scenario, name: str) -> Parameter:
-    """The parameter as the base's spec gives it: in SI (units, no nondimensional bounds) for an SI base."""
-    p = parameter(name)
-    if not base.is_si:
-        return p
-    if p.ship is not None:
-        unit = f"prime, on the {p.ship} ship's length"
-    else:
-        unit = SI_UNITS[p.name]
-    return dataclasses.replace(p, unit=unit, upper=None)
-
-
-def model_values(base: Scenario, values: Mapping[str, ArrayLike]) -> dict[str, Any]:
-    """The values (canonical name -> array) in the nondimensional model's units: unchanged for a
-    nondimensional base, converted from SI for an SI base."""
-    if not base.is_si:
-        return dict(values)
-    return {name: np.asarray(v, dtype=float) / _si_factor(base, parameter(name)) for name, v in values.items()}
-
-
-def rate_factor(base: Scenario) -> float:
-    """Rates (degree of stability, frequency) per model time unit -> the base's: 1, or U/L [1/s] for SI."""
-    return base.scale.factor("1/s") if base.is_si else 1.0
+def attachment_limit(base: Scenario, name: str) -> float:
+    """The largest attachment ``xp1``/``xp2`` [L]: the ship's own length (1 for the thesis' form)."""
+    return base.user_units.own_length("leading" if name == "xp1" else "trailing")
 
 
 def base_value(scenario: Scenario, name: str) -> Optional[float]:
-    """The value of a canonical parameter in a scenario (None for ``tc`` with fixed gains), in the
-    scenario's units (SI for an SI scenario)."""
-    v = _model_base_value(scenario, name)
-    return v if v is None or not scenario.is_si else v * _si_factor(scenario, parameter(name))
-
-
-def _model_base_value(scenario: Scenario, name: str) -> Optional[float]:
+    """The value of a canonical parameter in a scenario (None for ``tc`` with fixed gains) [model units]."""
     p = parameter(name)
     if p.ship is not None:
         ship = scenario.leading if p.ship == "leading" else scenario.trailing
@@ -274,7 +232,6 @@ def closed_form_inputs(base: Scenario, values: Mapping[str, ArrayLike]) -> dict[
     ``length``, ``xp1``, ``xp2`` and ``gains`` (..., 4) (pole placement on TC, or the base's fixed
     gains when neither the base nor ``values`` gives a TC).
     """
-    values = model_values(base, values)
     lead: dict[str, Any] = dict(base.leading.coefficients(), name="leading")
     trail: dict[str, Any] = dict(base.trailing.coefficients(), name="trailing")
     geometry: dict[str, Any] = {
@@ -325,9 +282,9 @@ def apply_to_scenario(base: Scenario, values: Mapping[str, float]) -> Scenario:
     """A re-validated copy of ``base`` with some parameters (canonical name -> float) changed.
 
     ``tc`` sets a pole-placement controller (replacing fixed gains, keeping the rudder limit).
-    Values in the base's units (SI for an SI base).
+    Values in the model's units.
     """
-    values = {k: float(v) for k, v in model_values(base, values).items()}
+    values = {k: float(v) for k, v in values.items()}
     towline: dict[str, float] = {}
     lead: dict[str, float] = {}
     trail: dict[str, float] = {}
@@ -371,14 +328,12 @@ class AnalyticModel:
         return coupled_matrix(**closed_form_inputs(self.base, values))
 
     def degree(self, values: Mapping[str, ArrayLike]) -> NDArray[np.float64]:
-        """The degree of stability (...) [per nondimensional time; 1/s for an SI base] at the batch of points."""
-        return np.linalg.eigvals(self.matrices(values)).real.max(axis=-1) * rate_factor(self.base)
+        """The degree of stability (...) [per L/U] at the batch of points."""
+        return np.linalg.eigvals(self.matrices(values)).real.max(axis=-1)
 
     def spectrum(self, values: Mapping[str, ArrayLike]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """(degree, critical frequency) at the batch of points; see :func:`critical_eigenvalue`."""
-        d, f = critical_eigenvalue(self.matrices(values))
-        k = rate_factor(self.base)
-        return d * k, f * k
+        return critical_eigenvalue(self.matrices(values))
 
 
 #: The extractor's constructions (:mod:`towfmu.extract`): the FMUs' derivative outputs after the
@@ -443,14 +398,12 @@ class CosimModel:
         return out.reshape(shape + (8, 8))
 
     def degree(self, values: Mapping[str, ArrayLike]) -> NDArray[np.float64]:
-        """The degree of stability (...) of the extractor's Jacobians (1/s for an SI base)."""
-        return np.linalg.eigvals(self.matrices(values)).real.max(axis=-1) * rate_factor(self.base)
+        """The degree of stability (...) of the extractor's Jacobians [per L/U]."""
+        return np.linalg.eigvals(self.matrices(values)).real.max(axis=-1)
 
     def spectrum(self, values: Mapping[str, ArrayLike]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(degree, critical frequency) of the extractor's Jacobians (1/s for an SI base)."""
-        d, f = critical_eigenvalue(self.matrices(values))
-        k = rate_factor(self.base)
-        return d * k, f * k
+        """(degree, critical frequency) of the extractor's Jacobians [per L/U]."""
+        return critical_eigenvalue(self.matrices(values))
 
 
 Model = Union[AnalyticModel, CosimModel]

@@ -7,6 +7,9 @@
   combination, the degree-of-stability map itself (blue stable, red unstable) with its zero contour
   and the exact crossings as dots. Where the classical criteria (trailing ship alone) call the pair
   stable but the coupled 8x8 is unstable the plot is hatched ``//``; the reverse ``\\\\``.
+
+The results are in the model's units; the axes, values and titles in the base scenario's
+(:mod:`towfmu.presentation`: SI for an SI base).
 """
 
 from __future__ import annotations
@@ -16,7 +19,8 @@ from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 
-from towfmu.studies.parameters import GEOMETRY_PARAMETERS, SI_UNITS, base_value, parameter
+from towfmu.presentation import axis_label, degree_label, parameter_value_text
+from towfmu.studies.parameters import GEOMETRY_PARAMETERS, base_value, parameter
 
 if TYPE_CHECKING:  # pragma: no cover
     from towfmu.studies.region import RegionResult
@@ -34,26 +38,24 @@ def _pyplot() -> Any:
     return plt
 
 
-def _value_label(name: str, v: float, base: Any = None) -> str:
+def _value_label(name: str, v: float, units: Any) -> str:
+    """``$l$ = 200 m``: a model value of a parameter, in the base's units."""
     p = parameter(name)
-    unit = f" {SI_UNITS[p.name]}" if base is not None and base.is_si and p.name in SI_UNITS else ""
-    return f"{p.symbol} = {v:g}{unit}"
-
-
-def _degree_label(base: Any) -> str:
-    return "degree of stability (max Re $\\lambda$) [1/s]" if base.is_si else "degree of stability (max Re $\\lambda$)"
+    text = parameter_value_text(name, v, units, digits=6)
+    return p.symbol + text[text.index(" = ") :]
 
 
 def _fixed_text(spec: Any, varied: set[str]) -> str:
+    units = spec.base.user_units
     parts = []
     for name in GEOMETRY_PARAMETERS:
         if name in varied:
             continue
         v = base_value(spec.base, name)
-        parts.append(_value_label(name, v, spec.base) if v is not None else "fixed gains")
-    for name, v in spec.fixed.items():
+        parts.append(_value_label(name, v, units) if v is not None else "fixed gains")
+    for name in spec.fixed:
         if name not in GEOMETRY_PARAMETERS:
-            parts.append(_value_label(name, v, spec.base))
+            parts.append(_value_label(name, base_value(spec.base, name), units))
     return ", ".join(parts)
 
 
@@ -61,17 +63,19 @@ def plot_sweep(result: SweepResult, path: Union[str, Path]) -> Path:
     """Degree of stability against the varied parameter; returns the path written."""
     plt = _pyplot()
     spec = result.spec
+    units = spec.base.user_units
+    fx, fr = units.parameter_factor(spec.vary.name), units.factor("rate")
     fig, ax = plt.subplots(figsize=(7.5, 4.8), constrained_layout=True)
     for combo, d in zip(result.combinations, result.degree, strict=False):
-        label = ", ".join(_value_label(k, v, spec.base) for k, v in combo.items()) or None
-        ax.plot(result.x, d, lw=1.6, label=label)
+        label = ", ".join(_value_label(k, v, units) for k, v in combo.items()) or None
+        ax.plot(result.x * fx, d * fr, lw=1.6, label=label)
     ax.axhline(0.0, color="k", lw=0.8, ls="--")
     lo, hi = ax.get_ylim()
     ax.axhspan(0.0, max(hi, 0.0), color="tab:red", alpha=0.06, lw=0)
     ax.set_ylim(lo, hi)
     ax.text(0.99, 0.98, "unstable (> 0)", transform=ax.transAxes, ha="right", va="top", color="tab:red", fontsize=9)
-    ax.set_xlabel(spec.vary.parameter.label)
-    ax.set_ylabel(_degree_label(spec.base))
+    ax.set_xlabel(axis_label(spec.vary.parameter, units))
+    ax.set_ylabel(degree_label(units))
     varied = {spec.vary.name, *(a.name for a in spec.series)}
     ax.set_title(f"{spec.name}: degree of stability vs {spec.vary.parameter.symbol}\n{_fixed_text(spec, varied)}",
                  fontsize=10)  # fmt: skip
@@ -100,7 +104,9 @@ def plot_region(result: RegionResult, path: Union[str, Path]) -> Path:
     from matplotlib.patches import Patch
 
     spec = result.spec
-    x, y = spec.x.values, result.y
+    units = spec.base.user_units
+    fx, fy, fr = units.parameter_factor(spec.x.name), units.parameter_factor(spec.y.name), units.factor("rate")
+    x, y = spec.x.values * fx, result.y * fy
     combos = spec.combinations()
     nx = x.size
     fig, ax = plt.subplots(figsize=(8, 5.6), constrained_layout=True)
@@ -111,11 +117,11 @@ def plot_region(result: RegionResult, path: Union[str, Path]) -> Path:
     for c, combo in enumerate(combos):
         color = "k" if single else colors[c % len(colors)]
         rows = slice(c * nx, (c + 1) * nx)
-        D = result.degree[rows]
+        D = result.degree[rows] * fr
         if single and nx >= 2:
             lim = float(np.max(np.abs(D))) or 1.0
             mesh = ax.pcolormesh(x, y, D.T, cmap="RdBu_r", norm=TwoSlopeNorm(0.0, -lim, lim), shading="nearest")
-            fig.colorbar(mesh, ax=ax, label=f"{_degree_label(spec.base)}: < 0 stable, > 0 unstable")
+            fig.colorbar(mesh, ax=ax, label=f"{degree_label(units)}: < 0 stable, > 0 unstable")
             if D.min() < 0.0 < D.max():
                 ax.contour(x, y, D.T, levels=[0.0], colors="k", linewidths=1.0)
         elif nx >= 2 and D.min() < 0.0:
@@ -128,8 +134,8 @@ def plot_region(result: RegionResult, path: Union[str, Path]) -> Path:
             hatched_pess |= _hatch(ax, x, y, ~cl & (D < 0.0), "\\\\", "0.3")
         sel = (result.point >= c * nx) & (result.point < (c + 1) * nx)
         px = x[result.point[sel] - c * nx]
-        py = result.value[sel]
-        label = ", ".join(_value_label(k, v) for k, v in combo.items()) or "crossings"
+        py = result.value[sel] * fy
+        label = ", ".join(_value_label(k, v, units) for k, v in combo.items()) or "crossings"
         counts = np.bincount(result.point[sel] - c * nx, minlength=nx)
         if not single and np.all(counts == 1):
             (line,) = ax.plot(px, py, color=color, lw=1.8, label=label)
@@ -153,8 +159,8 @@ def plot_region(result: RegionResult, path: Union[str, Path]) -> Path:
                 color="0.15", bbox=box)  # fmt: skip
     ax.set_xlim(x[0], x[-1]) if nx >= 2 else None
     ax.set_ylim(y[0], y[-1])
-    ax.set_xlabel(spec.x.parameter.label)
-    ax.set_ylabel(spec.y.parameter.label)
+    ax.set_xlabel(axis_label(spec.x.parameter, units))
+    ax.set_ylabel(axis_label(spec.y.parameter, units))
     varied = {spec.x.name, spec.y.name, *(a.name for a in spec.family)}
     root = "exact root" if result.root == "exact" else "grid interpolation (thesis)"
     ax.set_title(f"{spec.name}: critical {spec.y.parameter.symbol} vs {spec.x.parameter.symbol} "

@@ -1,5 +1,10 @@
 """Study results as files and text: a region (region.csv, map.csv, region.json, region.png) and a
-sweep (sweep.csv, sweep.json, sweep.png)."""
+sweep (sweep.csv, sweep.json, sweep.png).
+
+The results are in the model's units; every number written here is in the base scenario's units
+(SI for an SI base: the parameters by :meth:`~towfmu.physics.units.Units.parameter_factor`, the
+degree of stability and the critical frequency in 1/s); the JSON's ``units`` names them.
+"""
 
 from __future__ import annotations
 
@@ -22,6 +27,14 @@ def _fmt(x: float) -> str:
     return "" if not np.isfinite(x) else repr(float(x))
 
 
+def _units_entry(units: Any, names: list[str]) -> dict[str, str]:
+    """The unit of each column: the parameters', the degree's and the critical frequency's."""
+    out = {n: units.parameter_unit(n) for n in names}
+    out["degree_of_stability"] = units.unit("rate")
+    out["critical_frequency"] = units.unit("rate")
+    return out
+
+
 def _classical_at_crossings(result: RegionResult) -> list[str]:
     if result.classical is None:
         return [""] * result.value.size
@@ -33,6 +46,9 @@ def _classical_at_crossings(result: RegionResult) -> list[str]:
 
 def region_rows(result: RegionResult) -> tuple[list[str], list[list[str]]]:
     """The header and rows of region.csv: one row per crossing, one per point without crossing."""
+    units = result.spec.base.user_units
+    fo = [units.parameter_factor(n) for n in result.outer_names]
+    fy, fr = units.parameter_factor(result.y_name), units.factor("rate")
     ycol = f"{result.y_name}_crit"
     header = [*result.outer_names, ycol, "direction", "status", "critical_frequency", "n_crossings", "classical"]
     crossing_classical = _classical_at_crossings(result)
@@ -42,11 +58,11 @@ def region_rows(result: RegionResult) -> tuple[list[str], list[list[str]]]:
         by_point.setdefault(int(p), []).append(c)
     rows = []
     for p, coords in enumerate(result.outer_values):
-        lead = [_fmt(v) for v in coords]
+        lead = [_fmt(v * f) for v, f in zip(coords, fo, strict=True)]
         if p in by_point:
             for c in by_point[p]:
-                rows.append([*lead, _fmt(result.value[c]), DIRECTIONS[int(result.direction[c])], "crossing",
-                             _fmt(result.frequency[c]), str(counts[p]), crossing_classical[c]])  # fmt: skip
+                rows.append([*lead, _fmt(result.value[c] * fy), DIRECTIONS[int(result.direction[c])], "crossing",
+                             _fmt(result.frequency[c] * fr), str(counts[p]), crossing_classical[c]])  # fmt: skip
         else:
             if result.classical is None:
                 cl = ""
@@ -70,14 +86,17 @@ def write_region(result: RegionResult, out_dir: Union[str, Path], plot: bool = T
         w.writerows(rows)
     written.append(path)
     path = out / "map.csv"
+    units = result.spec.base.user_units
+    fo = [units.parameter_factor(n) for n in result.outer_names]
+    fy, fr = units.parameter_factor(result.y_name), units.factor("rate")
     with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow([*result.outer_names, result.y_name, "degree_of_stability", "classical"])
         for p, coords in enumerate(result.outer_values):
-            lead = [_fmt(v) for v in coords]
+            lead = [_fmt(v * f) for v, f in zip(coords, fo, strict=True)]
             for j, yv in enumerate(result.y):
                 cl = "" if result.classical is None else ("stable" if result.classical[p, j] else "unstable")
-                w.writerow([*lead, _fmt(yv), _fmt(result.degree[p, j]), cl])
+                w.writerow([*lead, _fmt(yv * fy), _fmt(result.degree[p, j] * fr), cl])
     written.append(path)
     path = out / "region.json"
     path.write_text(json.dumps(region_summary(result), indent=2) + "\n", encoding="utf-8")
@@ -108,21 +127,25 @@ def region_summary(result: RegionResult) -> dict[str, Any]:
         "classical_vs_coupled": result.classical_differs(),
         "elapsed_s": result.elapsed,
         "executor": result.executor,
+        "units": _units_entry(result.spec.base.user_units, [*result.outer_names, result.y_name]),
     }
 
 
 def describe_region(result: RegionResult) -> str:
     """A few lines for the terminal."""
     s = result.spec
+    units = s.base.user_units
     counts = {st: int(np.sum(result.status == st)) for st in ("stable throughout", "unstable throughout")}
-    fam = ", ".join(f"{a.name} in {np.array2string(a.values, separator=', ')}" for a in s.family)
+    fam = ", ".join(f"{a.name} in {np.array2string(a.values * units.parameter_factor(a.name), separator=', ')}"
+                    + _unit(units, a.name) for a in s.family)  # fmt: skip
+    fy = units.parameter_factor(result.y_name)
     lines = [
         f"region {s.name}: {result.y_name} crossings over {s.x.name} ({len(s.x)} values)"
         + (f" for {fam}" if fam else "")
         + f"; {result.method}, root {result.root}, {result.elapsed:.2f} s on {result.executor}",
         f"  {len(result.outer_values)} points, {result.value.size} crossings; {counts['stable throughout']} stable "
         f"throughout, {counts['unstable throughout']} unstable throughout the {result.y_name} range "
-        f"[{result.y[0]:g}, {result.y[-1]:g}]",
+        f"[{result.y[0] * fy:g}, {result.y[-1] * fy:g}]{_unit(units, result.y_name)}",
     ]
     diff = result.classical_differs()
     if diff:
@@ -132,6 +155,11 @@ def describe_region(result: RegionResult) -> str:
             f"{diff['classical_pessimistic']}"
         )
     return "\n".join(lines)
+
+
+def _unit(units: Any, name: str) -> str:
+    """`` m``: the unit of a parameter after its value in text (none in the thesis' form)."""
+    return f" {units.parameter_unit(name)}" if units.si else ""
 
 
 def _nan_or(fn: Any, d: Any) -> float | None:
@@ -144,6 +172,9 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     names = [a.name for a in result.spec.series]
+    units = result.spec.base.user_units
+    fs = {n: units.parameter_factor(n) for n in names}
+    fx, fr = units.parameter_factor(result.spec.vary.name), units.factor("rate")
     path = out / "sweep.csv"
     with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
@@ -154,8 +185,8 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
                 if np.isnan(d):  # not computed (an interrupted sweep)
                     continue
                 verdict = "stable" if d < -1e-9 else "unstable" if d > 1e-9 else "marginal"
-                w.writerow([*(repr(combo[n]) for n in names), repr(float(x)), repr(float(d)),
-                            repr(float(result.frequency[c, j])), verdict])  # fmt: skip
+                w.writerow([*(repr(combo[n] * fs[n]) for n in names), repr(float(x) * fx), repr(float(d) * fr),
+                            repr(float(result.frequency[c, j]) * fr), verdict])  # fmt: skip
     files = [path]
     path = out / "sweep.json"
     summary = {
@@ -165,16 +196,17 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
         "extraction": result.extraction if result.method == "cosim" else None,
         "curves": [
             {
-                "series": combo,
-                "zero_crossings": zc,
-                "max_degree": _nan_or(np.nanmax, d),
-                "min_degree": _nan_or(np.nanmin, d),
+                "series": {n: v * fs[n] for n, v in combo.items()},
+                "zero_crossings": [{**z, "value": z["value"] * fx} for z in zc],
+                "max_degree": _nan_or(lambda a: np.nanmax(a) * fr, d),
+                "min_degree": _nan_or(lambda a: np.nanmin(a) * fr, d),
             }
             for combo, zc, d in zip(result.combinations, result.zero_crossings(), result.degree, strict=False)
         ],  # fmt: skip
         "points": int(result.degree.size),
         "elapsed_s": result.elapsed,
         "executor": result.executor,
+        "units": _units_entry(units, [*names, result.spec.vary.name]),
     }
     path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
     files.append(path)
@@ -188,12 +220,19 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
 def describe_sweep(result: SweepResult) -> str:
     """A few lines for the terminal: per curve, the range of the degree and its zero crossings."""
     s = result.spec
+    units = s.base.user_units
+    fx, fr = units.parameter_factor(s.vary.name), units.factor("rate")
+    deg = f" {units.unit('rate')}" if units.si else ""
     lines = [f"sweep {s.name}: degree of stability against {s.vary.name} ({len(s.vary)} values, "
              f"{len(result.combinations)} curve(s)); {result.method}, {result.elapsed:.2f} s on {result.executor}"]  # fmt: skip
     for combo, zc, d in zip(result.combinations, result.zero_crossings(), result.degree, strict=False):
-        label = ", ".join(f"{k} = {v:g}" for k, v in combo.items()) or "base"
-        cross = "; ".join(f"{c['direction']} at {s.vary.name} = {c['value']:.5g}" for c in zc) or (
+        label = (
+            ", ".join(f"{k} = {v * units.parameter_factor(k):g}{_unit(units, k)}" for k, v in combo.items()) or "base"
+        )
+        cross = "; ".join(
+            f"{c['direction']} at {s.vary.name} = {c['value'] * fx:.5g}{_unit(units, s.vary.name)}" for c in zc
+        ) or (  # fmt: skip
             "stable throughout" if np.all(d < 0) else "unstable throughout" if np.all(d > 0) else "no sign change"
         )
-        lines.append(f"  {label}: degree in [{d.min():.4g}, {d.max():.4g}]; {cross}")
+        lines.append(f"  {label}: degree in [{d.min() * fr:.4g}, {d.max() * fr:.4g}]{deg}; {cross}")
     return "\n".join(lines)

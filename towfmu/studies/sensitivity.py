@@ -11,8 +11,10 @@ by a fourth-order central difference of the matrix (A is a rational function of 
 parameter; the stencil's error is ~1e-12 of the entries): only the matrix is differenced, the
 eigen-derivative is the formula.
 
-Parameters: every ship coefficient (``leading.<c>`` including the rudder's ``Ydelta``,
-``Ndelta``; ``trailing.<c>``), the tension, the towline length, the attachment points, the
+Parameters: every ship coefficient but the forward speed u (``leading.<c>`` including the rudder's
+``Ydelta``, ``Ndelta``; ``trailing.<c>``), the tow's speed ``speed`` (both ships at once, every
+dimensional quantity the user sets (the tension in newtons, TC in seconds, the gains) held, the
+prime coefficients kept: see :func:`speed_matrices`), the tension, the towline length, the attachment points, the
 control time constant ``tc`` (a TC controller) and the four feedback gains ``gain.k_psi``,
 ``gain.k_v``, ``gain.k_r``, ``gain.k_y``. With a TC controller the gains follow the leading ship's
 coefficients and TC by pole placement (as in the scenario), so a leading-ship coefficient's
@@ -22,7 +24,8 @@ with the other gains and everything else held.
 Normalised sensitivity (elasticity): (p / D) dD/dp, the percent change of the margin |D| per
 percent change of the parameter; positive: increasing p moves the tow away from the boundary
 (more stable when stable), negative: towards it. Ranked by |elasticity|.
-Units: nondimensional (D per time unit L/U).
+Units: nondimensional (D per time unit L/U, the speed in units of U); :mod:`towfmu.presentation.analyses`
+writes the table and the JSON in the scenario's units (``Sensitivities.units``).
 """
 
 from __future__ import annotations
@@ -36,6 +39,8 @@ from numpy.typing import NDArray
 
 from towfmu.linear.closed_form import GAIN_ORDER, coupled_matrix
 from towfmu.physics.ships import HULL_COEFFICIENT_NAMES, RUDDER_COEFFICIENT_NAMES
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
+from towfmu.presentation import analyses as text
 
 __all__ = [
     "RELATIVE_STEP",
@@ -49,6 +54,7 @@ __all__ = [
     "matrix_at",
     "sensitivities",
     "sensitivity_parameters",
+    "speed_matrices",
 ]
 
 #: Step of the matrix difference relative to the parameter's size.
@@ -59,9 +65,10 @@ _WEIGHTS = np.array([1.0, -8.0, 8.0, -1.0]) / 12.0
 
 def sensitivity_parameters(scenario: Any) -> list[str]:
     """Every parameter of the scenario's closed form, in a fixed order (see the module docstring)."""
-    names = [f"leading.{c}" for c in HULL_COEFFICIENT_NAMES + RUDDER_COEFFICIENT_NAMES]
-    names += [f"trailing.{c}" for c in HULL_COEFFICIENT_NAMES]
-    names += ["tension", "length", "xp1", "xp2"]
+    hull = [c for c in HULL_COEFFICIENT_NAMES if c != "u"]
+    names = [f"leading.{c}" for c in hull + list(RUDDER_COEFFICIENT_NAMES)]
+    names += [f"trailing.{c}" for c in hull]
+    names += ["tension", "length", "xp1", "xp2", "speed"]
     if scenario.controller.time_constant is not None:
         names.append("tc")
     names += [f"gain.{g}" for g in GAIN_ORDER]
@@ -74,6 +81,8 @@ def _value(scenario: Any, name: str) -> float:
     if name.startswith("gain."):
         gains = scenario.controller.resolved_gains(scenario.leading)
         return float(gains[GAIN_ORDER.index(name[5:])])
+    if name == "speed":
+        return 1.0  # the model's speed unit is the scenario's U
     v = base_value(scenario, name)
     if v is None:
         raise ValueError(f"{name}: not defined for this scenario")
@@ -85,6 +94,8 @@ def matrix_at(scenario: Any, name: str, values: NDArray[np.float64]) -> NDArray[
     from towfmu.studies.parameters import closed_form_inputs
 
     values = np.asarray(values, dtype=float)
+    if name == "speed":
+        return speed_matrices(scenario, values)
     if name.startswith("gain."):
         inputs = closed_form_inputs(scenario, {})
         K = np.broadcast_to(np.asarray(inputs["gains"], dtype=float), values.shape + (4,)).copy()
@@ -92,6 +103,30 @@ def matrix_at(scenario: Any, name: str, values: NDArray[np.float64]) -> NDArray[
         inputs["gains"] = K
         return coupled_matrix(**inputs)
     return np.broadcast_to(coupled_matrix(**closed_form_inputs(scenario, {name: values})), values.shape + (8, 8))
+
+
+def speed_matrices(scenario: Any, s: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The closed-form 8x8 (k, 8, 8) [per L/U of the scenario] with the tow at ``s`` (k,) times its speed U.
+
+    Every dimensional quantity the user sets is held: a quantity of kind k scales as U^a
+    (:func:`towfmu.physics.units.speed_power`), so its model value becomes p' s^-a (the tension
+    T'/s^2, TC' s, fixed gains k_v' s, k_r' s); the prime coefficients (u' = 1 included) are kept;
+    and the rates per the new L/U are s times the scenario's.
+    """
+    from towfmu.physics.units import GAIN_KINDS, speed_power
+    from towfmu.studies.parameters import closed_form_inputs
+
+    s = np.asarray(s, dtype=float)
+    values = {"tension": scenario.towline.tension * s ** -speed_power("force")}
+    tc = scenario.controller.time_constant
+    if tc is not None:
+        values["tc"] = tc * s ** -speed_power("time")
+    inputs = closed_form_inputs(scenario, values)
+    if tc is None:
+        k = np.asarray(inputs["gains"], dtype=float)
+        powers = np.array([speed_power(GAIN_KINDS[g]) for g in GAIN_ORDER], dtype=float)
+        inputs["gains"] = k * s[..., None] ** -powers
+    return s[..., None, None] * coupled_matrix(**inputs)
 
 
 def _step(value: float) -> float:
@@ -154,16 +189,9 @@ class Sensitivity:
         """ "stabilising" if increasing the parameter lowers D, "destabilising" if it raises it."""
         return "stabilising" if self.derivative < 0.0 else "destabilising" if self.derivative > 0.0 else "none"
 
-    def to_json_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
-        return {
-            "parameter": self.name,
-            "value": self.value,
-            "d_degree_d_parameter": self.derivative,
-            "elasticity": self.elasticity if math.isfinite(self.elasticity) else None,
-            "d_eigenvalue_d_parameter": [self.eigenvalue_derivative.real, self.eigenvalue_derivative.imag],
-            "increase_is": self.effect(),
-        }
+    def to_json_dict(self, units: Units = NONDIMENSIONAL_UNITS) -> dict[str, Any]:
+        """JSON-ready, in ``units``."""
+        return text.sensitivity_json(self, units)
 
 
 @dataclass
@@ -180,29 +208,15 @@ class Sensitivities:
         """name -> sensitivity."""
         return {s.name: s for s in self.ranked}
 
+    units: Units = NONDIMENSIONAL_UNITS
+
     def format(self, top: Optional[int] = None) -> str:
-        """A text table of the ``top`` most influential parameters (all if None)."""
-        rows = self.ranked if top is None else self.ranked[:top]
-        lines = [
-            f"sensitivity of the degree of stability D = {self.degree_of_stability:.6g} "
-            f"({'top ' + str(top) if top else 'all'}; elasticity = % change of |D| per % change):",
-            f"  {'parameter':<18} {'value':>12} {'dD/dp':>13} {'elasticity':>11}  increasing it is",
-        ]
-        for s in rows:
-            lines.append(f"  {s.name:<18} {s.value:12.5g} {s.derivative:13.5e} {s.elasticity:11.4g}  {s.effect()}")
-        lines += [f"  note: {n}" for n in self.notes]
-        return "\n".join(lines)
+        """A text table of the ``top`` most influential parameters (all if None), in the scenario's units."""
+        return text.sensitivities_text(self, self.units, top)
 
     def to_json_dict(self) -> dict[str, Any]:
-        """JSON-ready (``linear.json``'s ``sensitivities``)."""
-        return {
-            "degree_of_stability": self.degree_of_stability,
-            "critical_eigenvalue": [self.eigenvalue.real, self.eigenvalue.imag],
-            "method": "d lambda = w* dA v / (w* v), dA by a 4th-order central difference of the closed-form matrix",
-            "elasticity": "(p / D) dD/dp: % change of |D| per % change of p",
-            "ranked": [s.to_json_dict() for s in self.ranked],
-            "notes": list(self.notes),
-        }
+        """JSON-ready (``linear.json``'s ``sensitivities``), in the scenario's units."""
+        return text.sensitivities_json(self, self.units)
 
 
 def sensitivities(scenario: Any, parameters: Optional[list[str]] = None) -> Sensitivities:
@@ -224,4 +238,4 @@ def sensitivities(scenario: Any, parameters: Optional[list[str]] = None) -> Sens
     notes = []
     if gap < 1e-6 * max(1.0, abs(lam)):
         notes.append(f"two modes share the largest real part (gap {gap:.2g}): D is not differentiable here")
-    return Sensitivities(D, lam, gap, rows, notes)
+    return Sensitivities(D, lam, gap, rows, notes, scenario.user_units)

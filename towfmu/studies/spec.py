@@ -56,7 +56,7 @@ from towfmu.scenario import Scenario, check_gains, parse_scenario, read_scenario
 from towfmu.scenario.validation import check_object
 from towfmu.scenario.validation import number as _number
 from towfmu.scenario.validation import type_name as _type_name
-from towfmu.studies.parameters import EXTRACTIONS, METHODS, AnalyticModel, Parameter, parameter, parameter_of
+from towfmu.studies.parameters import EXTRACTIONS, METHODS, AnalyticModel, Parameter, attachment_limit, parameter
 
 __all__ = [
     "base_scenario_dict",
@@ -93,7 +93,8 @@ _DEFAULT_SIMULATION = {"stop_time": 0.0, "step_size": 0.01}
 
 @dataclass(frozen=True)
 class Axis:
-    """A parameter and its values (1-D float array)."""
+    """A parameter and its values (1-D float array) [model units: the spec's values, read in the base
+    scenario's units, are converted once the base is known (:func:`parse_spec`)]."""
 
     parameter: Parameter
     values: NDArray[np.float64] = field(repr=False)
@@ -231,7 +232,7 @@ def _range_object(obj: Mapping[str, Any], path: str) -> NDArray[np.float64]:
     return np.round(np.linspace(start, stop, num), RANGE_DECIMALS)
 
 
-def _axis(value: Any, path: str, *, min_values: int = 1) -> Axis:
+def _axis(value: Any, path: str, *, min_values: int = 1, si: bool = False) -> Axis:
     obj = _check_object(value, path, _AXIS_KEYS)
     if "parameter" not in obj:
         raise ScenarioError(f"{path}.parameter", "missing")
@@ -248,10 +249,39 @@ def _axis(value: Any, path: str, *, min_values: int = 1) -> Axis:
     if values.size < min_values:
         raise ScenarioError(path, f"needs at least {min_values} values to bracket a crossing, got {values.size}")
     where = f"{path}.values" if "values" in obj else path
-    return Axis(p, p.check(values, where), where)
+    return Axis(p, (_unbounded(p) if si else p).check(values, where), where)
 
 
-def _family(value: Any, path: str) -> tuple[Axis, ...]:
+def _si_base(value: Any, base_dir: Optional[Path]) -> bool:
+    """Whether the base is an SI scenario (its errors are reported later, by :func:`_build_base`)."""
+    try:
+        return base_scenario_dict(value, base_dir)[0].get("units") is not None
+    except ScenarioError:
+        return False
+
+
+def _unbounded(p: Parameter) -> Parameter:
+    """The parameter without its upper bound (an attachment's depends on the base's ship length and
+    units: checked in :func:`_to_model`)."""
+    return dataclasses.replace(p, upper=None)
+
+
+def _to_model(a: Axis, base: Scenario) -> Axis:
+    """An axis read in the base scenario's units, in the model's (an attachment checked against its
+    ship's own length)."""
+    units = base.user_units
+    f = units.parameter_factor(a.name)
+    values = np.asarray(a.values, dtype=float) / f
+    if a.name in ("xp1", "xp2"):
+        top = attachment_limit(base, a.name)
+        bad = values > top * (1.0 + 1e-12)
+        if np.any(bad):
+            unit = f" {units.parameter_unit(a.name)}" if units.si else ""
+            raise ScenarioError(a.where, f"{a.name} must be <= {top * f:g}{unit}, got {values[bad][0] * f:g}{unit}")
+    return dataclasses.replace(a, values=values)
+
+
+def _family(value: Any, path: str, si: bool = False) -> tuple[Axis, ...]:
     obj = _check_object(value, path, list(value) if isinstance(value, Mapping) else ())
     if not obj:
         raise ScenarioError(path, "empty: name at least one parameter, or leave the key out")
@@ -259,15 +289,18 @@ def _family(value: Any, path: str) -> tuple[Axis, ...]:
     for key, v in obj.items():
         p = parameter(key, f"{path}.{key}")
         where = f"{path}.{key}"
-        axes.append(Axis(p, p.check(_values(v, where, increasing=False), where), where))
+        axes.append(Axis(p, (_unbounded(p) if si else p).check(_values(v, where, increasing=False), where), where))
     return tuple(axes)
 
 
-def _fixed(value: Any) -> dict[str, float]:
+def _fixed(value: Any, si: bool = False) -> dict[str, float]:
+    """The fixed parameters as given (the base's units: an SI base's attachments are checked by its
+    scenario, in metres)."""
     obj = _check_object(value, "fixed", list(value) if isinstance(value, Mapping) else ())
     out: dict[str, float] = {}
     for key, v in obj.items():
         p = parameter(key, f"fixed.{key}")
+        p = _unbounded(p) if si else p
         if p.name in out:
             raise ScenarioError(f"fixed.{key}", f"{p.name} is given twice (as an alias)")
         out[p.name] = float(p.check(_number(v, f"fixed.{key}"), f"fixed.{key}"))
@@ -454,13 +487,14 @@ def parse_spec(data: Any, origin: str = "<dict>", kind: Optional[str] = None,
         raise ScenarioError("description", f"expected a string, got {_type_name(description)}")
     method = _choice(obj, "method", METHODS, "analytic")
     extraction = _choice(obj, "extraction", EXTRACTIONS, "derivatives")
-    fixed = _fixed(obj.get("fixed", {}))
+    si = _si_base(obj.get("base"), base_dir)
+    fixed = _fixed(obj.get("fixed", {}), si=si)
 
     if study == "sweep":
         if "vary" not in obj:
             raise ScenarioError("vary", "missing")
-        vary = _axis(obj["vary"], "vary")
-        series = _family(obj["series"], "series") if "series" in obj else ()
+        vary = _axis(obj["vary"], "vary", si=si)
+        series = _family(obj["series"], "series", si=si) if "series" in obj else ()
         _unique([(n, f"fixed.{n}") for n in fixed] + [(vary.name, "vary")] + [(a.name, f"series.{a.name}")
                                                                                for a in series])  # fmt: skip
         axes: tuple[Axis, ...] = (vary, *series)
@@ -469,9 +503,9 @@ def parse_spec(data: Any, origin: str = "<dict>", kind: Optional[str] = None,
         for key in ("x", "y"):
             if key not in obj:
                 raise ScenarioError(key, "missing")
-        x = _axis(obj["x"], "x")
-        y = _axis(obj["y"], "y", min_values=2)
-        family = _family(obj["family"], "family") if "family" in obj else ()
+        x = _axis(obj["x"], "x", si=si)
+        y = _axis(obj["y"], "y", min_values=2, si=si)
+        family = _family(obj["family"], "family", si=si) if "family" in obj else ()
         _unique([(n, f"fixed.{n}") for n in fixed] + [(x.name, "x"), (y.name, "y")]
                 + [(a.name, f"family.{a.name}") for a in family])  # fmt: skip
         axes = (x, y, *family)
@@ -486,16 +520,12 @@ def parse_spec(data: Any, origin: str = "<dict>", kind: Optional[str] = None,
                             f"{MAX_EVALUATIONS:.0e} (coarsen a range)")  # fmt: skip
 
     base = _build_base(name, obj.get("base"), base_dir, fixed, axes)
-    if base.is_si:  # the axes' parameters in SI (labels, no nondimensional bounds)
-
-        def si_axis(a: Axis) -> Axis:
-            return dataclasses.replace(a, parameter=parameter_of(base, a.name))
-
-        axes = tuple(si_axis(a) for a in axes)
-        if study == "sweep":
-            vary, series = axes[0], axes[1:]
-        else:
-            x, y, family = axes[0], axes[1], axes[2:]
+    # The boundary: the axes were read in the base's units (SI for an SI base); the study runs in the model's.
+    axes = tuple(_to_model(a, base) for a in axes)
+    if study == "sweep":
+        vary, series = axes[0], axes[1:]
+    else:
+        x, y, family = axes[0], axes[1], axes[2:]
     _dry_run(base, axes)
     common = dict(name=name, description=description, base=base, fixed=fixed, method=method, origin=origin,
                   source=_normalised(obj, name, study, method), extraction=extraction)  # fmt: skip
