@@ -319,11 +319,10 @@ def test_si_scenario_runs_and_linearize_both_agrees_in_per_second(fmu_dir, tmp_p
 def test_sweep_and_region_on_si_specs(tmp_path: Path) -> None:
     """An SI sweep's crossing in tc [s] is where the SI scenario's own closed form changes sign; the
     region's crossings are in seconds against metres, its axes labelled in SI."""
-    from towfmu.studies.spec import load_spec
-    from towfmu.studies.sweep import run_sweep
-
     from towfmu.presentation import axis_label
     from towfmu.studies.results_io import write_sweep
+    from towfmu.studies.spec import load_spec
+    from towfmu.studies.sweep import run_sweep
 
     spec = load_spec(ROOT / "scenarios" / "studies" / "mariner_tc.json")
     units = spec.base.user_units
@@ -344,7 +343,9 @@ def test_sweep_and_region_on_si_specs(tmp_path: Path) -> None:
     rows = [r.split(",") for r in (tmp_path / "sweep.csv").read_text().splitlines()[1:]]
     row = [r for r in rows if float(r[0]) == pytest.approx(58000.0) and float(r[1]) == pytest.approx(60.0)][0]
     assert float(row[2]) == pytest.approx(eigenvalues_per_second(base).real.max(), rel=1e-9)
-    assert result.degree[1, k] * units.factor("rate") == pytest.approx(eigenvalues_per_second(base).real.max(), rel=1e-9)
+    assert result.degree[1, k] * units.factor("rate") == pytest.approx(
+        eigenvalues_per_second(base).real.max(), rel=1e-9
+    )
 
 
 def test_cosim_sweep_on_si_spec_agrees_with_closed_form(fmu_dir) -> None:
@@ -352,7 +353,10 @@ def test_cosim_sweep_on_si_spec_agrees_with_closed_form(fmu_dir) -> None:
 
     base = load_scenario(ROOT / "scenarios" / "mariner_tow.json")
     u = base.user_units  # the models take the model's units
-    values = {"tension": np.array([40000.0, 80000.0]) / u.factor("force"), "length": np.array([150.0, 400.0]) / u.factor("length")}
+    values = {
+        "tension": np.array([40000.0, 80000.0]) / u.factor("force"),
+        "length": np.array([150.0, 400.0]) / u.factor("length"),
+    }
     cosim = CosimModel(base, str(fmu_dir))
     try:
         d_c = cosim.degree(values)

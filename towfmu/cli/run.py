@@ -235,17 +235,21 @@ def _system_options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _mode_period(scenario: Scenario, args: argparse.Namespace) -> float | None:
-    """The least-damped mode's period [time units] (closed form), for the envelope verdict."""
+    """The least-damped mode's period (closed form) in the run's time unit (s for an SI scenario, as
+    the run's clock), for the envelope verdict."""
     report = getattr(args, "stability", None)
+    period = None
     if report is not None and report.margins is not None:
-        return report.margins.mode.period
-    try:
-        from towfmu.linear.stability import analytic_jacobian
-        from towfmu.nonlinear.margins import least_damped_mode
+        period = report.margins.mode.period
+    else:
+        try:
+            from towfmu.linear.stability import analytic_jacobian
+            from towfmu.nonlinear.margins import least_damped_mode
 
-        return least_damped_mode(analytic_jacobian(scenario)).period
-    except (TowfmuError, ValueError):
-        return None
+            period = least_damped_mode(analytic_jacobian(scenario)).period
+        except (TowfmuError, ValueError):
+            return None
+    return None if period is None else scenario.user_units.to_user(period, "time")
 
 
 def _write_report(scenario: Scenario, args: argparse.Namespace, out_dir: Path, result: Any = None,

@@ -363,7 +363,8 @@ def _periods_note(s: Summary) -> str:
         return ""
     n = s.t_end / s.mode_period
     need = "" if s.trend != "too short" else ", needs 4"
-    return f" ({n:.3g} periods of the least-damped mode, period {s.mode_period:.4g}{need})"
+    unit = " s" if s.si else ""
+    return f" ({n:.3g} periods of the least-damped mode, period {s.mode_period:.4g}{unit}{need})"
 
 
 def format_summary(summary: Summary) -> str:

@@ -16,6 +16,7 @@ from __future__ import annotations
 from towfmu.presentation.quantities import (
     axis_label,
     degree_label,
+    number,
     parameter_value_text,
     quantity,
     rate_text,
@@ -29,6 +30,7 @@ from towfmu.presentation.quantities import (
 __all__ = [
     "axis_label",
     "degree_label",
+    "number",
     "parameter_value_text",
     "quantity",
     "rate_text",

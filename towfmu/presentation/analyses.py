@@ -13,6 +13,7 @@ from typing import Any, Optional
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, SIGNAL_KINDS, Units
 from towfmu.presentation.quantities import (
     SYMBOLS,
+    number,
     parameter_unit_text,
     parameter_value_text,
     quantity,
@@ -66,7 +67,9 @@ def _opt(x: Optional[float], factor: float) -> Optional[float]:
 def _range_text(name: str, lo: float, hi: float, units: Units, digits: int) -> str:
     f = units.parameter_factor(name)
     unit = parameter_unit_text(name, units) if units.si else ""
-    text = f"none in [{lo * f:.{digits}g}, {hi * f:.{digits}g}]"
+    if not units.si:
+        return f"none in [{lo * f:.{digits}g}, {hi * f:.{digits}g}]"
+    text = f"none in [{number(lo * f, digits)}, {number(hi * f, digits)}]"
     return f"{text} {unit}" if unit else text
 
 
@@ -318,9 +321,9 @@ def eigen_table(analysis: Any, units: Units = NONDIMENSIONAL_UNITS) -> str:
     """The eigenvalue table: per L/U (the thesis' form, :func:`towfmu.linear.eigen.format_table`'s
     layout) or in 1/s for an SI scenario."""
     r = units.factor("rate")
-    unit = " [1/s]" if units.si else ""
+    re, im, om = ("real [1/s]", "imag [1/s]", "omega_n [1/s]") if units.si else ("real", "imag", "omega_n")
     lines = [
-        f"{'#':>2}  {'real':>13}  {'imag':>13}  {'damping':>9}  {'omega_n':>11}  {'leading':>7}{unit}",
+        f"{'#':>2}  {re:>13}  {im:>13}  {'damping':>9}  {om:>11}  {'leading':>7}",
         "-" * 64,
     ]
     for i, m in enumerate(analysis.modes, 1):

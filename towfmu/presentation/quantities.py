@@ -13,6 +13,7 @@ from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units, parameter_kind
 
 __all__ = [
     "axis_label",
+    "number",
     "degree_label",
     "parameter_value_text",
     "quantity",
@@ -28,6 +29,15 @@ __all__ = [
 SYMBOLS = {"tc": "TC", "tension": "T", "length": "l", "xp1": "xp1", "xp2": "xp2", "speed": "U"}
 #: The thesis' nondimensional labels of the margins' parameters (TC and T shown without one).
 _ND_TEXT_UNITS = {"tc": "", "tension": "", "length": "L", "xp1": "L", "xp2": "L", "speed": "U"}
+
+
+def number(value: float, digits: int = 4) -> str:
+    """``digits`` significant digits, without an exponent for 1 <= |value| < 1e9 (``58000``, not
+    ``5.8e+04``)."""
+    text = f"{value:.{digits}g}"
+    if "e+" in text and abs(value) < 1e9:
+        return f"{float(text):.0f}"
+    return text
 
 
 def user_value(value: Optional[float], kind: str, units: Units = NONDIMENSIONAL_UNITS) -> Optional[float]:
@@ -48,7 +58,7 @@ def unit_suffix(kind: str, units: Units = NONDIMENSIONAL_UNITS) -> str:
 
 def quantity(value: float, kind: str, units: Units = NONDIMENSIONAL_UNITS, digits: int = 4) -> str:
     """``"200 m"``, ``"0.0162 1/s"``: a model value in the scenario's units with its unit."""
-    return f"{float(value) * units.factor(kind):.{digits}g}{unit_suffix(kind, units)}"
+    return f"{number(float(value) * units.factor(kind), digits)}{unit_suffix(kind, units)}"
 
 
 def time_text(value: float, units: Units = NONDIMENSIONAL_UNITS, digits: int = 4) -> str:
@@ -75,7 +85,7 @@ def parameter_value_text(name: str, value: float, units: Units = NONDIMENSIONAL_
     """``"TC = 1.535"``, ``"l = 0.9 L"`` (the thesis' form) or ``"l = 200 m"``, ``"TC = 60 s"`` (SI)."""
     v = float(value) * units.parameter_factor(name)
     unit = parameter_unit_text(name, units)
-    text = f"{SYMBOLS.get(name, name)} = {v:.{digits}g}"
+    text = f"{SYMBOLS.get(name, name)} = {number(v, digits) if units.si else f'{v:.{digits}g}'}"
     return f"{text} {unit}" if unit else text
 
 

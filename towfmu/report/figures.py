@@ -1,7 +1,8 @@
 """The report's figures, drawn in memory (matplotlib, Agg) and returned as PNG data URIs.
 
 Each function returns ``"data:image/png;base64,..."`` so that the page needs no other file and no
-network. Nondimensional axes (ship lengths L, time units L/U), as the model.
+network. Axes in the scenario's units (:class:`~towfmu.physics.units.Units`: ship lengths L and
+time units L/U, or SI); the analyses behind them run in the model's units.
 """
 
 from __future__ import annotations
@@ -11,6 +12,9 @@ import io
 from typing import Any, Optional
 
 import numpy as np
+
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
+from towfmu.presentation import quantity
 
 __all__ = [
     "data_uri",
@@ -52,21 +56,22 @@ def data_uri(fig: Any, dpi: int = 96) -> str:
     return "data:image/png;base64," + base64.b64encode(buf.getvalue()).decode("ascii")
 
 
-def timeseries_figure(result: Any, title: str = "") -> str:
-    """Offsets y1, y2 [L], rudder delta and towline angle gamma [deg] against time."""
+def timeseries_figure(result: Any, title: str = "", units: Units = NONDIMENSIONAL_UNITS) -> str:
+    """Offsets y1, y2 [L or m], rudder delta and towline angle gamma [deg] against time [L/U or s]
+    (a run's signals are already in the scenario's units: the FMUs speak SI)."""
     t = np.asarray(result.time, dtype=float)
     s = result.signals
     fig = _figure(7.5, 6.0)
     axes = fig.subplots(3, 1, sharex=True)
     axes[0].plot(t, s["y1"], label="y1 (leading)")
     axes[0].plot(t, s["y2"], label="y2 (trailing)")
-    axes[0].set_ylabel("offset [L]")
+    axes[0].set_ylabel(f"offset [{units.unit('length')}]")
     axes[0].legend(loc="best", fontsize="small")
     axes[1].plot(t, np.degrees(s["delta"]), color="tab:green")
     axes[1].set_ylabel("rudder delta [deg]")
     axes[2].plot(t, np.degrees(s["gamma"]), color="tab:purple")
     axes[2].set_ylabel("towline gamma [deg]")
-    axes[2].set_xlabel("time t [L/U]")
+    axes[2].set_xlabel(f"time t [{units.unit('time')}]")
     for ax in axes:
         ax.grid(True, alpha=0.3)
     if title:
@@ -76,7 +81,8 @@ def timeseries_figure(result: Any, title: str = "") -> str:
 
 def region_figure(scenario: Any, nx: int = 41, ny: int = 41) -> Optional[str]:
     """The degree-of-stability map over (l, TC) around the operating point, its zero contour
-    (the stability boundary) and the operating point marked; None for fixed gains."""
+    (the stability boundary) and the operating point marked; None for fixed gains. Evaluated in the
+    model's units, drawn in the scenario's."""
     from towfmu.studies.parameters import AnalyticModel
 
     tc0 = scenario.controller.time_constant
@@ -86,18 +92,22 @@ def region_figure(scenario: Any, nx: int = 41, ny: int = 41) -> Optional[str]:
     ls = np.geomspace(l0 / 4.0, l0 * 4.0, nx)
     tcs = np.geomspace(tc0 / 4.0, tc0 * 4.0, ny)
     D = AnalyticModel(scenario).degree({"length": ls[:, None], "tc": tcs[None, :]})
+    units = scenario.user_units
+    fl, ft, fr = units.factor("length"), units.factor("time"), units.factor("rate")
+    ls, tcs, D, l0, tc0 = ls * fl, tcs * ft, D * fr, l0 * fl, tc0 * ft
     fig = _figure(6.5, 4.8)
     ax = fig.add_subplot()
     lim = float(np.quantile(np.abs(D), 0.8)) or 1.0  # the colours resolve the region near D = 0
     m = ax.pcolormesh(ls, tcs, D.T, cmap="coolwarm", vmin=-lim, vmax=lim, shading="auto")  # clipped beyond
-    fig.colorbar(m, ax=ax, label="degree of stability [1/(L/U)]")
+    fig.colorbar(m, ax=ax, label="degree of stability [1/s]" if units.si else "degree of stability [1/(L/U)]")
     ax.contour(ls, tcs, D.T, levels=[0.0], colors="k", linewidths=1.5)
     ax.plot([l0], [tc0], marker="*", color="gold", markeredgecolor="k", markersize=16, linestyle="none",
             label="operating point")  # fmt: skip
     _log_axes(ax)
-    ax.set_xlabel("towline length l [L]")
-    ax.set_ylabel("control time constant TC [L/U]")
-    ax.set_title(f"stability region (T = {scenario.towline.tension:g}): black line D = 0, red unstable")
+    ax.set_xlabel(f"towline length l [{units.unit('length')}]")
+    ax.set_ylabel(f"control time constant TC [{units.unit('time')}]")
+    tension = quantity(scenario.towline.tension, "force", units, 6) if units.si else f"{scenario.towline.tension:g}"
+    ax.set_title(f"stability region (T = {tension}): black line D = 0, red unstable")
     ax.legend(loc="best", fontsize="small")
     return data_uri(fig)
 

@@ -3,7 +3,8 @@
 Rendered with Jinja2 from the package's template ``templates/report.html.j2``: the scenario, the
 verdict and the margins in words, the eigenvalue table, the sensitivity ranking, the time-series
 plot (a run), the stability region with the operating point marked, and the uncertainty figures
-(the uncertainty command). Nondimensional units (ship lengths L, time units L/U).
+(the uncertainty command). In the scenario's units (:mod:`towfmu.presentation`): the thesis' ship
+lengths L and time units L/U, or SI for an SI scenario.
 """
 
 from __future__ import annotations
@@ -12,61 +13,86 @@ import math
 from pathlib import Path
 from typing import Any, Optional, Union
 
-from towfmu.nonlinear.margins import format_change
+from towfmu.physics.units import GAIN_KINDS, NONDIMENSIONAL_UNITS, Units
+from towfmu.presentation import number, units_description
+from towfmu.presentation.analyses import classical_text, format_change, hopf_text, mode_text
 from towfmu.report import figures
 
 __all__ = ["render_report", "write_report"]
 
-UNITS = "nondimensional: lengths in ship lengths L, time in L/U (U the towing speed), angles in radians"
+UNITS = units_description(NONDIMENSIONAL_UNITS)
 
 
 def _g(x: Optional[float], digits: int = 6) -> str:
     return "" if x is None or (isinstance(x, float) and not math.isfinite(x)) else f"{x:.{digits}g}"
 
 
+def _u(units: Units, kind: str) -> str:
+    """`` [m]``: a row's unit in brackets, in the scenario's units."""
+    return f" [{units.unit(kind)}]"
+
+
 def _scenario_rows(sc: Any) -> list[tuple[str, str]]:
     tow, ctrl = sc.towline, sc.controller
+    units = sc.user_units
+    f = units.factor
     rows = [
         ("leading ship (towing)", sc.leading.name),
         ("trailing ship (towed)", sc.trailing.name),
-        ("towline tension T", _g(tow.tension)),
-        ("towline length l [L]", _g(tow.length)),
-        ("attachment xp1, aft of amidships on the leading ship [L]", _g(tow.attachment_leading)),
-        ("attachment xp2, forward of amidships on the trailing ship [L]", _g(tow.attachment_trailing)),
     ]
+    if units.si:
+        L1, L2 = sc.ship_lengths
+        rows += [("ship lengths [m]", f"{L1:g} (leading), {L2:g} (trailing)"),
+                 ("speed [m/s]", f"{sc.scale.speed:.6g}"), ("water density [kg/m3]", f"{sc.scale.density:g}")]  # fmt: skip
+    rows += [
+        (f"towline tension T{_u(units, 'force') if units.si else ''}", _g(tow.tension * f("force"))),
+        (f"towline length l{_u(units, 'length')}", _g(tow.length * f("length"))),
+        (f"attachment xp1, aft of amidships on the leading ship{_u(units, 'length')}",
+         _g(tow.attachment_leading * f("length"))),
+        (f"attachment xp2, forward of amidships on the trailing ship{_u(units, 'length')}",
+         _g(tow.attachment_trailing * f("length"))),
+    ]  # fmt: skip
     if ctrl.time_constant is not None:
-        rows.append(("autopilot time constant TC [L/U]", _g(ctrl.time_constant)))
+        rows.append((f"autopilot time constant TC{_u(units, 'time')}", _g(ctrl.time_constant * f("time"))))
     gains = ctrl.resolved_gains(sc.leading)
-    rows.append(("gains (k_psi, k_v, k_r, k_y)", ", ".join(_g(float(k), 5) for k in gains)))
+    if units.si:
+        text = ", ".join(f"{n} = {_g(float(k) * f(GAIN_KINDS[n]), 5)} {units.unit(GAIN_KINDS[n])}"
+                         for n, k in zip(GAIN_KINDS, gains, strict=True))  # fmt: skip
+        rows.append(("gains", text.replace(" 1,", " rad/rad,")))
+    else:
+        rows.append(("gains (k_psi, k_v, k_r, k_y)", ", ".join(_g(float(k), 5) for k in gains)))
     rows.append(("rudder limit [rad]", _g(ctrl.rudder_limit)))
     sim = sc.simulation
-    rows.append(("simulation", f"{sim.master}, step {sim.step_size:g}, to t = {sim.stop_time:g} L/U"))
+    t = " s" if units.si else " L/U"
+    rows.append(("simulation", f"{sim.master}, step {sim.step_size:g}{t}, to t = {sim.stop_time:g}{t}"))
     return rows
 
 
 def _margin_rows(margins: Any) -> list[dict[str, str]]:
+    units = margins.units
     out = []
     for m in margins.margins.values():
-        d = m.to_json_dict()
+        d = m.to_json_dict(units)
 
         def side(c: Any, text: Optional[str]) -> str:
             if c is None:
                 return text or ""
-            kind = "Hopf" if c.frequency > 0 else "divergence"
-            change = format_change(c.change)
-            return f"{c.value:.6g} ({change}, {kind})"
+            kind = "Hopf" if c["kind"] == "hopf" else "divergence"
+            return f"{number(c['value'], 6) if units.si else _g(c['value'])} ({format_change(c['relative_change'])}, {kind})"
 
-        out.append({"name": f"{m.parameter} [{m.unit or '-'}]", "value": _g(m.value),
-                    "below": side(m.below, d["below_text"]), "above": side(m.above, d["above_text"])})  # fmt: skip
+        value = number(d["value"], 6) if units.si else _g(d["value"])
+        out.append({"name": f"{m.parameter} [{d['unit'] or '-'}]", "value": value,
+                    "below": side(d["below"], d["below_text"]), "above": side(d["above"], d["above_text"])})  # fmt: skip
     return out
 
 
-def _eigen_rows(analysis: Any) -> list[dict[str, str]]:
+def _eigen_rows(analysis: Any, units: Units) -> list[dict[str, str]]:
+    r, t = units.factor("rate"), units.factor("time")
     rows = []
     for m in analysis.modes:
         z = m.eigenvalue
-        rows.append({"re": f"{z.real:.6e}", "im": f"{z.imag:.6e}", "zeta": _g(m.damping_ratio, 4),
-                     "period": _g(2 * math.pi / abs(z.imag), 5) if z.imag != 0 else "",
+        rows.append({"re": f"{z.real * r:.6e}", "im": f"{z.imag * r:.6e}", "zeta": _g(m.damping_ratio, 4),
+                     "period": _g(2 * math.pi / abs(z.imag) * t, 5) if z.imag != 0 else "",
                      "share": f"{m.share.get('leading', 0.0):.0%}"})  # fmt: skip
     return rows
 
@@ -134,9 +160,10 @@ def render_report(
         from towfmu.linear.stability import analytic_jacobian
 
         analysis = eigen_analysis(analytic_jacobian(scenario))
+    units = scenario.user_units
     figs = []
     if result is not None and len(getattr(result, "time", [])) > 1:
-        figs.append({"src": figures.timeseries_figure(result, scenario.name), "caption": "Time run"})
+        figs.append({"src": figures.timeseries_figure(result, scenario.name, units), "caption": "Time run"})
     reg = figures.region_figure(scenario)
     if reg:
         figs.append({"src": reg, "caption": "Stability region over (l, TC), the operating point marked"})
@@ -144,28 +171,30 @@ def render_report(
     env = Environment(loader=PackageLoader("towfmu.report", "templates"), autoescape=select_autoescape(["html", "j2"]))
     ctx = {
         "scenario": scenario,
-        "units": UNITS,
+        "units": units_description(units),
+        "rate_unit": units.unit("rate"),
+        "time_unit": units.unit("time"),
         "version": __version__,
         "scenario_rows": _scenario_rows(scenario),
         "verdict": margins.verdict,
         "sentence": margins.sentence,
         "margins": _margin_rows(margins),
-        "mode": margins.mode.describe(),
-        "hopf": margins.hopf.describe() if margins.hopf is not None else "",
+        "mode": mode_text(margins.mode, margins.units),
+        "hopf": hopf_text(margins.hopf, margins.units) if margins.hopf is not None else "",
         "margin_notes": margins.notes,
-        "classical": stability.classical.describe() if stability is not None else "",
+        "classical": classical_text(stability.classical, units) if stability is not None else "",
         "method": stability.method if stability is not None else "closed form",
-        "eigenvalues": _eigen_rows(analysis),
-        "degree": f"{analysis.degree_of_stability:.6e}",
+        "eigenvalues": _eigen_rows(analysis, units),
+        "degree": f"{analysis.degree_of_stability * units.factor('rate'):.6e} {units.unit('rate')}",
         "sensitivities": [
             {
-                "name": s.name,
-                "value": _g(s.value, 5),
-                "derivative": f"{s.derivative:.4e}",
+                "name": s.name + (f" [{j['unit']}]" if "unit" in j and not j["unit"].startswith("prime") else ""),
+                "value": _g(j["value"], 5),
+                "derivative": f"{j['d_degree_d_parameter']:.4e}",
                 "elasticity": _g(s.elasticity, 4),
                 "effect": s.effect(),
             }
-            for s in sens.ranked
+            for s, j in ((s, s.to_json_dict(units)) for s in sens.ranked)
         ],  # fmt: skip
         "figures": figs,
         "run_lines": run_text,
