@@ -10,6 +10,11 @@
   of the design, of the reference pole placement and of the best single pole placement.
 * ``margin_map.png``: the design's map beside the pole placement's, same colour scale, zero contour.
 * ``rudder.png``: delta(t) of the design and of the reference for the four initial conditions.
+
+The design runs in the model's units; every number written here is in the base scenario's: for an
+SI base the gains in rad/rad, rad.s/m, s, rad/m (``controller`` pastes into the SI scenario as it
+is), the envelope in N, m, m/s, times in s, and besides each ``worst_degree_of_stability`` (per
+L/U, the model's) its ``worst_degree_of_stability_per_second``.
 """
 
 from __future__ import annotations
@@ -24,50 +29,87 @@ from numpy.typing import NDArray
 
 from towfmu.control.effort import EFFORT_HORIZON, EFFORT_INITIAL_CONDITIONS, Effort, rudder_history
 from towfmu.names import GAIN_NAMES
+from towfmu.physics.units import GAIN_KINDS, Units
+from towfmu.presentation import unit_suffix
 from towfmu.studies.design import DesignResult, Reference
-from towfmu.studies.design_spec import ENVELOPE_PARAMETERS
+from towfmu.studies.design_spec import ENVELOPE_KINDS, ENVELOPE_PARAMETERS
 
 __all__ = ["design_json", "map_axes", "margin_map", "write_design"]
 
 _LABELS = {
     "tension": "towline tension $T$",
-    "length": "towline length $l$ [ship lengths]",
-    "attachment_leading": "leading attachment $x_{p1}$ [ship lengths]",
-    "attachment_trailing": "trailing attachment $x_{p2}$ [ship lengths]",
+    "length": "towline length $l$",
+    "attachment_leading": "leading attachment $x_{p1}$",
+    "attachment_trailing": "trailing attachment $x_{p2}$",
     "speed": "speed $u$",
+}
+_ND_UNITS = {
+    "length": " [ship lengths]",
+    "attachment_leading": " [ship lengths]",
+    "attachment_trailing": " [ship lengths]",
 }
 
 
-def _effort_json(e: Effort) -> dict[str, Any]:
+def _label(name: str, units: Units) -> str:
+    """An axis label of an envelope parameter in the base's units."""
+    if units.si:
+        return f"{_LABELS[name]} [{units.unit(ENVELOPE_KINDS[name])}]"
+    return _LABELS[name] + _ND_UNITS.get(name, "")
+
+
+def _effort_json(e: Effort, units: Units) -> dict[str, Any]:
+    t = units.factor("time")
     return {
         "peak_rudder_angle": e.peak,
         "initial_condition": e.worst_initial_condition,
         "per_initial_condition": {n: float(p) for (n, _), p in zip(EFFORT_INITIAL_CONDITIONS, e.peaks, strict=True)},
-        "peak_time": {n: float(t) for (n, _), t in zip(EFFORT_INITIAL_CONDITIONS, e.times, strict=True)},
-        "leading_ship_abscissa": e.abscissa,
+        "peak_time": {n: float(x) * t for (n, _), x in zip(EFFORT_INITIAL_CONDITIONS, e.times, strict=True)},
+        "leading_ship_abscissa": e.abscissa * units.factor("rate"),
     }
 
 
-def _gains(k: NDArray) -> dict[str, float]:
-    return {n: float(v) for n, v in zip(GAIN_NAMES, k, strict=True)}
+def _gains(k: NDArray, units: Units) -> dict[str, float]:
+    """The gains in the base's units (what its ``controller.gains`` takes)."""
+    return {n: float(v) * units.factor(GAIN_KINDS[n]) for n, v in zip(GAIN_NAMES, k, strict=True)}
 
 
-def _reference_json(ref: Reference) -> dict[str, Any]:
+def _at(at: dict[str, Any], units: Units) -> dict[str, Any]:
+    """An envelope point in the base's units (``sample`` is an index)."""
+    return {k: float(v) * units.factor(ENVELOPE_KINDS[k]) if k in ENVELOPE_KINDS else v for k, v in at.items()}
+
+
+def _worst(d: float, units: Units) -> dict[str, float]:
+    out = {"worst_degree_of_stability": d}
+    if units.si:
+        out["worst_degree_of_stability_per_second"] = d * units.factor("rate")
+    return out
+
+
+def _reference_json(ref: Reference, units: Units) -> dict[str, Any]:
     return {
-        "time_constant": ref.time_constant,
-        "controller": {"gains": _gains(ref.gains)},
-        "worst_degree_of_stability": ref.worst_degree_of_stability,
-        "worst_at": ref.worst_at,
+        "time_constant": ref.time_constant * units.factor("time"),
+        "controller": {"gains": _gains(ref.gains, units)},
+        **_worst(ref.worst_degree_of_stability, units),
+        "worst_at": _at(ref.worst_at, units),
         "stable_everywhere": ref.worst_degree_of_stability < 0.0,
         "effort": ref.effort.peak,
-        "effort_detail": _effort_json(ref.effort),
+        "effort_detail": _effort_json(ref.effort, units),
     }
+
+
+def _effort_from(result: DesignResult, units: Units) -> str:
+    e = result.spec.effort
+    if e.time_constant is not None:
+        return f"pole placement at TC = {e.time_constant * units.factor('time'):g}{unit_suffix('time', units) if units.si else ''}"
+    return e.describe()
 
 
 def design_json(result: DesignResult) -> dict[str, Any]:
     """The content of design.json (see the module)."""
     spec = result.spec
-    env: dict[str, Any] = {k: [float(x) for x in spec.axes[k]] for k in ENVELOPE_PARAMETERS}
+    units = spec.base.user_units
+    env: dict[str, Any] = {k: [float(x) * units.factor(ENVELOPE_KINDS[k]) for x in spec.axes[k]]
+                           for k in ENVELOPE_PARAMETERS}  # fmt: skip
     if spec.uncertainty is not None:
         u = spec.uncertainty
         env["uncertainty"] = {"spread": u.spread, "samples": u.samples, "seed": u.seed,
@@ -75,20 +117,20 @@ def design_json(result: DesignResult) -> dict[str, Any]:
         if u.source is not None:
             env["uncertainty"]["spec"] = u.source.to_json_dict()
     s = result.solver
-    return {
+    out = {
         "name": spec.name,
-        "controller": result.controller(),
-        "worst_degree_of_stability": result.worst_degree_of_stability,
-        "worst_at": result.worst_at,
+        "controller": {"gains": _gains(result.gains, units)},
+        **_worst(result.worst_degree_of_stability, units),
+        "worst_at": _at(result.worst_at, units),
         "stable_everywhere": result.stable_everywhere,
         "effort": result.effort.peak,
         "effort_limit": result.effort_limit,
-        "effort_limit_from": spec.effort.describe(),
-        "effort_detail": _effort_json(result.effort),
-        "pole_placement": _reference_json(result.pole_placement),
+        "effort_limit_from": _effort_from(result, units),
+        "effort_detail": _effort_json(result.effort, units),
+        "pole_placement": _reference_json(result.pole_placement, units),
         "best_pole_placement": None
         if result.best_pole_placement is None
-        else _reference_json(result.best_pole_placement),
+        else _reference_json(result.best_pole_placement, units),
         "envelope": env,
         "plants": int(np.prod(result.grid_shape)),
         "solver": {
@@ -99,6 +141,17 @@ def design_json(result: DesignResult) -> dict[str, Any]:
             "seconds": result.seconds,
         },  # fmt: skip
     }
+    if units.si:
+        out["units"] = {
+            "gains": {n: units.unit(GAIN_KINDS[n]) for n in GAIN_NAMES},
+            "envelope": {k: units.unit(ENVELOPE_KINDS[k]) for k in ENVELOPE_PARAMETERS},
+            "time_constant": "s",
+            "worst_degree_of_stability": "per L/U (the model's); worst_degree_of_stability_per_second in 1/s",
+            "effort": "rad",
+            "leading_ship_abscissa": "1/s",
+            "peak_time": "s",
+        }
+    return out
 
 
 def map_axes(result: DesignResult) -> tuple[str, ...]:
@@ -123,8 +176,10 @@ def _write_csv(result: DesignResult, path: Path) -> Path:
             "degree_pole_placement": margin_map(result, result.pole_placement.degrees)}  # fmt: skip
     if result.best_pole_placement is not None:
         maps["degree_best_pole_placement"] = margin_map(result, result.best_pole_placement.degrees)
+    units = result.spec.base.user_units
+    maps = {k: v * units.factor("rate") for k, v in maps.items()}
     if axes:
-        values = [result.spec.axes[a] for a in axes]
+        values = [result.spec.axes[a] * units.factor(ENVELOPE_KINDS[a]) for a in axes]
         mesh = np.meshgrid(*values, indexing="ij")
         header = list(axes)
         cols = [m.ravel() for m in mesh]
@@ -151,29 +206,35 @@ def _pyplot() -> Any:
 def _plot_map(result: DesignResult, path: Path) -> Path:
     plt = _pyplot()
     axes = map_axes(result)
-    design = margin_map(result, result.degrees)
-    ref = margin_map(result, result.pole_placement.degrees)
-    tc = result.pole_placement.time_constant
-    titles = (f"designed gains (worst {result.worst_degree_of_stability:+.4f})",
-              f"pole placement TC = {tc:.4g} (worst {result.pole_placement.worst_degree_of_stability:+.4f})")  # fmt: skip
+    units = result.spec.base.user_units
+    fr = units.factor("rate")
+    design = margin_map(result, result.degrees) * fr
+    ref = margin_map(result, result.pole_placement.degrees) * fr
+    tc = result.pole_placement.time_constant * units.factor("time")
+    ru, tu = unit_suffix("rate", units) if units.si else "", unit_suffix("time", units) if units.si else ""
+    titles = (f"designed gains (worst {result.worst_degree_of_stability * fr:+.4g}{ru})",
+              f"pole placement TC = {tc:.4g}{tu} (worst {result.pole_placement.worst_degree_of_stability * fr:+.4g}{ru})")  # fmt: skip
     fig, axs = plt.subplots(1, 2, figsize=(11, 4.5), sharey=True, constrained_layout=True)
     if len(axes) == 2:
-        x, y = result.spec.axes[axes[0]], result.spec.axes[axes[1]]
+        x = result.spec.axes[axes[0]] * units.factor(ENVELOPE_KINDS[axes[0]])
+        y = result.spec.axes[axes[1]] * units.factor(ENVELOPE_KINDS[axes[1]])
         vmax = float(np.max(np.abs(np.concatenate([design.ravel(), ref.ravel()]))))
         for ax, data, title in zip(axs, (design, ref), titles, strict=True):
             im = ax.pcolormesh(y, x, data, cmap="RdBu_r", vmin=-vmax, vmax=vmax, shading="nearest")
             if data.min() < 0.0 < data.max():
                 ax.contour(y, x, data, levels=[0.0], colors="k", linewidths=1.5)
-            ax.set_xlabel(_LABELS[axes[1]])
+            ax.set_xlabel(_label(axes[1], units))
             ax.set_title(title, fontsize=10)
-        axs[0].set_ylabel(_LABELS[axes[0]])
-        fig.colorbar(im, ax=axs, label="degree of stability (worst over the rest of the envelope)")
+        axs[0].set_ylabel(_label(axes[0], units))
+        fig.colorbar(
+            im, ax=axs, label=f"degree of stability{' [1/s]' if units.si else ''} (worst over the rest of the envelope)"
+        )
     elif len(axes) == 1:
-        x = result.spec.axes[axes[0]]
+        x = result.spec.axes[axes[0]] * units.factor(ENVELOPE_KINDS[axes[0]])
         for ax, data, title in zip(axs, (design, ref), titles, strict=True):
             ax.plot(x, data, "o-")
             ax.axhline(0.0, color="k", lw=0.8)
-            ax.set_xlabel(_LABELS[axes[0]])
+            ax.set_xlabel(_label(axes[0], units))
             ax.set_title(title, fontsize=10)
         axs[0].set_ylabel("degree of stability")
     else:
@@ -193,18 +254,20 @@ def _plot_map(result: DesignResult, path: Path) -> Path:
 def _plot_rudder(result: DesignResult, path: Path) -> Path:
     plt = _pyplot()
     t = np.linspace(0.0, EFFORT_HORIZON, 1001)
+    units = result.spec.base.user_units
     lead = result.spec.base.leading
     fig, axs = plt.subplots(1, 4, figsize=(13, 3.4), sharey=True, constrained_layout=True)
     hist = {"design": rudder_history(lead, result.gains, t),
-            f"pole placement TC = {result.pole_placement.time_constant:.4g}":
+            f"pole placement TC = {result.pole_placement.time_constant * units.factor('time'):.4g}"
+            f"{unit_suffix('time', units) if units.si else ''}":
                 rudder_history(lead, result.pole_placement.gains, t)}  # fmt: skip
     for i, (name, _) in enumerate(EFFORT_INITIAL_CONDITIONS):
         for label, d in hist.items():
-            axs[i].plot(t, d[:, i], label=label)
+            axs[i].plot(t * units.factor("time"), d[:, i], label=label)
         axs[i].axhline(result.effort_limit, color="k", ls=":", lw=0.8)
         axs[i].axhline(-result.effort_limit, color="k", ls=":", lw=0.8)
         axs[i].set_title(f"from {name}(0)", fontsize=10)
-        axs[i].set_xlabel("time")
+        axs[i].set_xlabel(f"time [{units.unit('time')}]")
     axs[0].set_ylabel("rudder angle $\\delta$ [rad]")
     axs[0].legend(fontsize=8)
     fig.suptitle(f"leading ship alone: effort {result.effort.peak:.4f} rad (limit {result.effort_limit:.4f})")

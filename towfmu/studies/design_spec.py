@@ -15,6 +15,12 @@
      "grid": 10,                                      # points per range (default 10)
      "starts": 6, "candidates": 24, "seed": 0}         # optimiser: full starts, screened random starts, seed
 
+Every value is in the base scenario's units: for an SI base (``"units": "SI"``) the tension in N,
+the length and attachments in m (an attachment within [0, its ship's length]), ``speed`` in m/s
+(both ships' speed, the prime coefficients and the nondimensional tension held: u = speed / U),
+``pole_placement_time_constant`` in s and ``leading_decay`` in 1/s; they are converted to the model's
+nondimensional units once the base is read (:data:`ENVELOPE_KINDS`), and the design runs in those.
+
 A list ``[lo, hi]`` of two numbers is a range (``grid`` points, ends included); a list of one or
 of three or more numbers, or ``{"values": [...]}``, is the list of values itself; a number is a
 fixed value; a missing entry keeps the base scenario's value. The base's controller is not used
@@ -55,6 +61,7 @@ from towfmu.studies.uncertainty_spec import UncertaintySpec, load_uncertainty_sp
 
 __all__ = [
     "DEFAULT_GRID",
+    "ENVELOPE_KINDS",
     "ENVELOPE_PARAMETERS",
     "UNCERTAIN_COEFFICIENTS",
     "DesignSpec",
@@ -68,6 +75,9 @@ __all__ = [
 DEFAULT_GRID = 10
 #: The envelope parameters, in the order of the margin map's axes.
 ENVELOPE_PARAMETERS = ("tension", "length", "attachment_leading", "attachment_trailing", "speed")
+#: The kind (:data:`towfmu.physics.units.KINDS`) of each envelope parameter.
+ENVELOPE_KINDS = {"tension": "force", "length": "length", "attachment_leading": "length",
+                  "attachment_trailing": "length", "speed": "speed"}  # fmt: skip
 #: The coefficients an uncertainty box perturbs by default (hydrodynamic derivatives; mass,
 #: inertia and speed are known).
 UNCERTAIN_COEFFICIENTS = ("Yv", "Yr", "Nv", "Nr", "Yvdot", "Yrdot", "Nvdot", "Nrdot", "Ydelta", "Ndelta")
@@ -167,10 +177,13 @@ def _int(value: Any, path: str, lo: int, hi: int) -> int:
     return int(value)
 
 
-def _check_values(name: str, v: NDArray, path: str) -> NDArray:
+def _check_values(name: str, v: NDArray, path: str, si: bool = False) -> NDArray:
     if name in _LOWER and np.any(v <= 0.0):
         raise ScenarioError(path, f"{name} must be > 0, got {v[v <= 0.0][0]:g}")
-    if name.startswith("attachment"):
+    if name.startswith("attachment") and si:
+        if np.any(v < 0.0):
+            raise ScenarioError(path, f"must be in [0, the ship's length] m from amidships, got {v[v < 0.0][0]:g}")
+    elif name.startswith("attachment"):
         lo, hi = ATTACHMENT_RANGE
         bad = (v < lo) | (v > hi)
         if np.any(bad):
@@ -178,7 +191,7 @@ def _check_values(name: str, v: NDArray, path: str) -> NDArray:
     return v
 
 
-def _envelope_values(name: str, value: Any, path: str, grid: int) -> tuple[NDArray[np.float64], bool]:
+def _envelope_values(name: str, value: Any, path: str, grid: int, si: bool = False) -> tuple[NDArray[np.float64], bool]:
     """(values, given as a range or list) of one envelope entry."""
     if isinstance(value, Mapping):
         obj = check_object(value, path, ("values",), root="spec")
@@ -190,7 +203,7 @@ def _envelope_values(name: str, value: Any, path: str, grid: int) -> tuple[NDArr
         arr = np.array([number(x, f"{path}.values[{i}]") for i, x in enumerate(value)])
         if np.unique(arr).size != arr.size:
             raise ScenarioError(f"{path}.values", "values must be distinct")
-        return _check_values(name, arr, f"{path}.values"), arr.size > 1
+        return _check_values(name, arr, f"{path}.values", si), arr.size > 1
     if isinstance(value, list):
         if not value:
             raise ScenarioError(path, "empty: give [lo, hi], a list of values, or a number")
@@ -202,8 +215,8 @@ def _envelope_values(name: str, value: Any, path: str, grid: int) -> tuple[NDArr
             arr = np.array([lo]) if hi == lo else np.linspace(lo, hi, grid)
         elif np.unique(arr).size != arr.size:
             raise ScenarioError(path, "values must be distinct")
-        return _check_values(name, arr, path), arr.size > 1
-    return _check_values(name, np.array([number(value, path)]), path), False
+        return _check_values(name, arr, path, si), arr.size > 1
+    return _check_values(name, np.array([number(value, path)]), path, si), False
 
 
 def _uncertainty(value: Any, path: str, base_dir: Optional[Path] = None) -> Uncertainty:
@@ -304,16 +317,32 @@ def parse_design_spec(data: Any, origin: str = "<dict>", base_dir: Optional[Path
     if leading_decay < 0.0:
         raise ScenarioError("leading_decay", f"must be >= 0 (a decay rate), got {leading_decay:g}")
     env = check_object(obj.get("envelope", {}), "envelope", (*ENVELOPE_PARAMETERS, "uncertainty"), root="spec")
+    try:
+        si = base_scenario_dict(obj.get("base"), base_dir)[0].get("units") is not None
+    except ScenarioError:
+        si = False  # reported by _base
     given: dict[str, NDArray] = {}
     ranged = []
     for key in ENVELOPE_PARAMETERS:
         if key in env:
-            values, is_range = _envelope_values(key, env[key], f"envelope.{key}", grid)
+            values, is_range = _envelope_values(key, env[key], f"envelope.{key}", grid, si)
             given[key] = values
             if is_range:
                 ranged.append(key)
     uncertainty = _uncertainty(env["uncertainty"], "envelope.uncertainty", base_dir) if "uncertainty" in env else None
     base = _base(obj.get("base"), base_dir, given)
+    # The boundary: the envelope, the effort's TC and the decay were read in the base's units.
+    units = base.user_units
+    given = {k: v / units.factor(ENVELOPE_KINDS[k]) for k, v in given.items()}
+    for key, ship in (("attachment_leading", "leading"), ("attachment_trailing", "trailing")):
+        top = units.own_length(ship)
+        if key in given and np.any(given[key] > top * (1.0 + 1e-12)):
+            bad = float(given[key][given[key] > top * (1.0 + 1e-12)][0]) * units.factor("length")
+            raise ScenarioError(f"envelope.{key}", f"must be in [0, {top * units.factor('length'):g}] m from "
+                                f"amidships (the ship's length), got {bad:g}")  # fmt: skip
+    if effort.time_constant is not None:
+        effort = EffortLimit(time_constant=units.from_user(effort.time_constant, "time"))
+    leading_decay = units.from_user(leading_decay, "rate")
     line = base.towline
     defaults = {"tension": line.tension, "length": line.length, "attachment_leading": line.attachment_leading,
                 "attachment_trailing": line.attachment_trailing, "speed": None}  # fmt: skip
