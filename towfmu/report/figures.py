@@ -21,6 +21,7 @@ __all__ = [
     "degree_histogram",
     "probability_region_figure",
     "region_figure",
+    "region_map",
     "sensitivity_figure",
     "sobol_figure",
     "tc_histogram",
@@ -79,10 +80,10 @@ def timeseries_figure(result: Any, title: str = "", units: Units = NONDIMENSIONA
     return data_uri(fig)
 
 
-def region_figure(scenario: Any, nx: int = 41, ny: int = 41) -> Optional[str]:
-    """The degree-of-stability map over (l, TC) around the operating point, its zero contour
-    (the stability boundary) and the operating point marked; None for fixed gains. Evaluated in the
-    model's units, drawn in the scenario's."""
+def region_map(scenario: Any, nx: int = 41, ny: int = 41) -> Optional[dict[str, Any]]:
+    """The report map's numbers in the scenario's units: ``length`` (nx,), ``tc`` (ny,), ``degree``
+    (nx, ny) over [v/4, 4 v] geometric (the middle points are the scenario's), the operating point
+    ``length0``, ``tc0``; evaluated on the model's units, converted after. None for fixed gains."""
     from towfmu.studies.parameters import AnalyticModel
 
     tc0 = scenario.controller.time_constant
@@ -94,7 +95,17 @@ def region_figure(scenario: Any, nx: int = 41, ny: int = 41) -> Optional[str]:
     D = AnalyticModel(scenario).degree({"length": ls[:, None], "tc": tcs[None, :]})
     units = scenario.user_units
     fl, ft, fr = units.factor("length"), units.factor("time"), units.factor("rate")
-    ls, tcs, D, l0, tc0 = ls * fl, tcs * ft, D * fr, l0 * fl, tc0 * ft
+    return {"length": ls * fl, "tc": tcs * ft, "degree": D * fr, "length0": l0 * fl, "tc0": tc0 * ft}
+
+
+def region_figure(scenario: Any, nx: int = 41, ny: int = 41) -> Optional[str]:
+    """The degree-of-stability map over (l, TC) around the operating point (:func:`region_map`), its
+    zero contour (the stability boundary) and the operating point marked; None for fixed gains."""
+    data = region_map(scenario, nx, ny)
+    if data is None:
+        return None
+    units = scenario.user_units
+    ls, tcs, D, l0, tc0 = data["length"], data["tc"], data["degree"], data["length0"], data["tc0"]
     fig = _figure(6.5, 4.8)
     ax = fig.add_subplot()
     lim = float(np.quantile(np.abs(D), 0.8)) or 1.0  # the colours resolve the region near D = 0
@@ -130,15 +141,17 @@ def degree_histogram(unc: Any) -> str:
     the legend), zero and the nominal value marked."""
     fig = _figure(6.5, 3.8)
     ax = fig.add_subplot()
-    d = unc.degree[np.isfinite(unc.degree)]
+    units = getattr(unc, "units", NONDIMENSIONAL_UNITS)
+    r = units.factor("rate")
+    d = unc.degree[np.isfinite(unc.degree)] * r
     lo, hi = np.quantile(d, [0.005, 0.995])
     edges = np.linspace(lo, hi, 61)
     ax.hist(d[d <= 0.0], bins=edges, color="tab:blue", alpha=0.8, label="stable samples")
     ax.hist(d[d > 0.0], bins=edges, color="tab:red", alpha=0.8, label="unstable samples")
     ax.axvline(0.0, color="k", linewidth=1.0)
-    ax.axvline(unc.nominal_degree, color="gold", linewidth=2.0, label="nominal")
+    ax.axvline(unc.nominal_degree * r, color="gold", linewidth=2.0, label="nominal")
     ax.plot([], [], " ", label=f"{int(np.sum(d < lo))} below, {int(np.sum(d > hi))} above the range")
-    ax.set_xlabel("degree of stability D [1/(L/U)]")
+    ax.set_xlabel("degree of stability D [1/s]" if units.si else "degree of stability D [1/(L/U)]")
     ax.set_ylabel("samples")
     ax.set_title(f"P(unstable) = {unc.probability:.3g}, 95 % [{unc.wilson[0]:.3g}, {unc.wilson[1]:.3g}]")
     ax.legend(loc="best", fontsize="small")
@@ -149,14 +162,16 @@ def tc_histogram(unc: Any) -> Optional[str]:
     """The histogram of the critical TC of the samples, the scenario's TC marked."""
     if unc.tc_crit is None:
         return None
-    t = unc.tc_crit[np.isfinite(unc.tc_crit)]
+    units = getattr(unc, "units", NONDIMENSIONAL_UNITS)
+    ft = units.factor("time")
+    t = unc.tc_crit[np.isfinite(unc.tc_crit)] * ft
     if t.size == 0:
         return None
     fig = _figure(6.5, 3.8)
     ax = fig.add_subplot()
     ax.hist(t, bins=40, color="tab:gray")
-    ax.axvline(unc.tc0, color="gold", linewidth=2.0, label=f"scenario TC = {unc.tc0:g}")
-    ax.set_xlabel("critical TC [L/U]")
+    ax.axvline(unc.tc0 * ft, color="gold", linewidth=2.0, label=f"scenario TC = {unc.tc0 * ft:g}")
+    ax.set_xlabel(f"critical TC [{units.unit('time')}]")
     ax.set_ylabel("samples")
     ax.legend(loc="best", fontsize="small")
     return data_uri(fig)
@@ -182,23 +197,29 @@ def sobol_figure(sobol: Optional[dict], what: str = "the degree of stability") -
     return data_uri(fig)
 
 
-def probability_region_figure(region: Any) -> str:
+def probability_region_figure(region: Any, units: Units = NONDIMENSIONAL_UNITS) -> str:
     """P(unstable) over (x, TC) with the 5 %, 50 % and 95 % contours, the nominal boundary (D = 0
     at the scenario's coefficients, dashed) and the operating point."""
     fig = _figure(6.5, 4.8)
     ax = fig.add_subplot()
-    m = ax.pcolormesh(region.x, region.tc, region.probability.T, cmap="Reds", vmin=0.0, vmax=1.0, shading="auto")
+    fx = units.factor("length" if region.x_name == "length" else "force")
+    ft = units.factor("time")
+    rx, rtc = region.x * fx, region.tc * ft
+    m = ax.pcolormesh(rx, rtc, region.probability.T, cmap="Reds", vmin=0.0, vmax=1.0, shading="auto")
     fig.colorbar(m, ax=ax, label="probability of instability")
     if np.ptp(region.probability) > 0:
-        cs = ax.contour(region.x, region.tc, region.probability.T, levels=[0.05, 0.5, 0.95], colors="k",
+        cs = ax.contour(rx, rtc, region.probability.T, levels=[0.05, 0.5, 0.95], colors="k",
                         linewidths=[0.8, 1.6, 0.8])  # fmt: skip
         ax.clabel(cs, fmt={0.05: "5 %", 0.5: "50 %", 0.95: "95 %"}, fontsize="small")
-    ax.contour(region.x, region.tc, region.nominal_degree.T, levels=[0.0], colors="tab:blue", linestyles="--")
-    ax.plot([region.x0], [region.tc0], marker="*", color="gold", markeredgecolor="k", markersize=16,
+    ax.contour(rx, rtc, region.nominal_degree.T, levels=[0.0], colors="tab:blue", linestyles="--")
+    ax.plot([region.x0 * fx], [region.tc0 * ft], marker="*", color="gold", markeredgecolor="k", markersize=16,
             linestyle="none", label="operating point")  # fmt: skip
     _log_axes(ax)
-    ax.set_xlabel("towline length l [L]" if region.x_name == "length" else "towline tension T")
-    ax.set_ylabel("control time constant TC [L/U]")
+    if region.x_name == "length":
+        ax.set_xlabel(f"towline length l [{units.unit('length')}]")
+    else:
+        ax.set_xlabel("towline tension T [N]" if units.si else "towline tension T")
+    ax.set_ylabel(f"control time constant TC [{units.unit('time')}]")
     ax.set_title("P(unstable): 5/50/95 % contours; dashed: nominal boundary")
     ax.legend(loc="best", fontsize="small")
     return data_uri(fig)

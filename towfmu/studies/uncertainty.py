@@ -44,6 +44,7 @@ from numpy.typing import NDArray
 from towfmu.control.gains import pole_placement_gains
 from towfmu.errors import ScenarioError
 from towfmu.linear.closed_form import coupled_matrix
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 from towfmu.scenario import Scenario, parse_scenario
 from towfmu.studies.sample_stats import clopper_pearson, histogram, quantiles, wilson_interval
 from towfmu.studies.sobol import sobol_indices
@@ -278,11 +279,12 @@ class RegionProbability:
     x0: float
     tc0: float
 
-    def to_json_dict(self) -> dict[str, Any]:
-        """JSON-ready."""
-        return {"x_name": self.x_name, "x": self.x.tolist(), "tc": self.tc.tolist(),
-                "probability": self.probability.tolist(), "nominal_degree": self.nominal_degree.tolist(),
-                "samples": self.samples, "operating_point": [self.x0, self.tc0]}  # fmt: skip
+    def to_json_dict(self, units: Units = NONDIMENSIONAL_UNITS) -> dict[str, Any]:
+        """JSON-ready, in ``units`` (x and TC in theirs, the nominal degree a rate)."""
+        fx, ft, fr = units.parameter_factor(self.x_name), units.factor("time"), units.factor("rate")
+        return {"x_name": self.x_name, "x": (self.x * fx).tolist(), "tc": (self.tc * ft).tolist(),
+                "probability": self.probability.tolist(), "nominal_degree": (self.nominal_degree * fr).tolist(),
+                "samples": self.samples, "operating_point": [self.x0 * fx, self.tc0 * ft]}  # fmt: skip
 
 
 def _region_task(base_json: str, spec: UncertaintySpec, X: NDArray, x_name: str, xv: float,
@@ -344,6 +346,9 @@ class UncertaintyResult:
     #: The stages computed so far, and whether every stage asked for is done.
     stages: list[str] = field(default_factory=lambda: ["samples"])
     complete: bool = False
+    #: The scenario's units, in which :meth:`describe` and :meth:`to_json_dict` present the numbers
+    #: (computed in the model's: degrees per L/U, TC in L/U).
+    units: Units = NONDIMENSIONAL_UNITS
 
     @property
     def probability(self) -> float:
@@ -355,24 +360,27 @@ class UncertaintyResult:
         n = self.degree.size
         lo, hi = self.wilson
         s = self.spec
+        u = self.units
+        r, t_ = u.factor("rate"), u.factor("time")
+        ru, tu = (" 1/s", " s") if u.si else ("", "")
         spreads = sorted(set(s.spreads))
         sp = f"{spreads[0]:.0%}" if len(spreads) == 1 else f"{min(spreads):.0%}-{max(spreads):.0%}"
         lines = [
             f"uncertainty {self.scenario}: {n} samples of {len(s.parameters)} coefficients, {s.distribution} "
             f"spread {sp}, gains {s.gains}, seed {s.seed}; {self.elapsed.get('samples', 0):.2f} s on {self.executor}",
-            f"  nominal degree of stability {self.nominal_degree:.6g} "
+            f"  nominal degree of stability {self.nominal_degree * r:.6g}{ru} "
             f"({'stable' if self.nominal_degree < 0 else 'unstable'})",
             f"  P(unstable) = {self.probability:.4g} ({self.unstable} of {n}); 95 % Wilson interval "
             f"[{lo:.4g}, {hi:.4g}] (+-{(hi - lo) / 2:.2g} from the sample count)",
         ]
-        q = quantiles(self.degree)
-        lines.append(f"  degree of stability: median {q['median']:.4g}, 5-95 % [{q['p05']:.4g}, {q['p95']:.4g}]")
+        q = quantiles(self.degree * r)
+        lines.append(f"  degree of stability: median {q['median']:.4g}, 5-95 % [{q['p05']:.4g}, {q['p95']:.4g}]{ru}")
         if self.tc_crit is not None:
             t = self.tc_crit[np.isfinite(self.tc_crit)]
             if t.size:
-                qt = quantiles(t)
-                lines.append(f"  critical TC ({self.tc_crit.size} samples, nominal TC {self.tc0:g}): median "
-                             f"{qt['median']:.4g}, 5-95 % [{qt['p05']:.4g}, {qt['p95']:.4g}]; "
+                qt = quantiles(t * t_)
+                lines.append(f"  critical TC ({self.tc_crit.size} samples, nominal TC {self.tc0 * t_:g}{tu}): median "
+                             f"{qt['median']:.4g}, 5-95 % [{qt['p05']:.4g}, {qt['p95']:.4g}]{tu}; "
                              f"P(TC_crit < TC) = {np.mean(t < self.tc0):.3g}")  # fmt: skip
         if self.sobol is not None:
             for key, what in (("degree", "D"), ("unstable", "1[D > 0]")):
@@ -388,33 +396,37 @@ class UncertaintyResult:
         return "\n".join(lines)
 
     def to_json_dict(self) -> dict[str, Any]:
-        """JSON-ready (uncertainty.json)."""
+        """JSON-ready (uncertainty.json), in the scenario's units."""
+        u = self.units
+        r, t_ = u.factor("rate"), u.factor("time")
         out: dict[str, Any] = {
             "scenario": self.scenario,
             "spec": self.spec.to_json_dict(),
-            "nominal_degree_of_stability": self.nominal_degree,
+            "nominal_degree_of_stability": self.nominal_degree * r,
             "samples": int(self.degree.size),
             "unstable": int(self.unstable),
             "probability_of_instability": self.probability,
             "wilson_95": list(self.wilson),
             "clopper_pearson_95": list(self.clopper_pearson),
-            "degree_of_stability": {**quantiles(self.degree), "histogram": histogram(self.degree)},
+            "degree_of_stability": {**quantiles(self.degree * r), "histogram": histogram(self.degree * r)},
             "critical_tc": None,
             "sobol": self.sobol,
-            "region": None if self.region is None else self.region.to_json_dict(),
+            "region": None if self.region is None else self.region.to_json_dict(u),
             "elapsed_s": dict(self.elapsed),
             "executor": self.executor,
             "notes": list(self.notes),
             "stages_done": list(self.stages),
             "complete": self.complete,
-            "units": "nondimensional (degree of stability per time unit L/U; TC in L/U)",
+            "units": "SI (degree of stability in 1/s; TC in s)"
+            if u.si
+            else "nondimensional (degree of stability per time unit L/U; TC in L/U)",
         }
         if self.tc_crit is not None:
-            t = self.tc_crit
+            t = self.tc_crit * t_
             fin = t[np.isfinite(t)]
             out["critical_tc"] = {"samples": int(t.size), "none_in_range": int(t.size - fin.size),
-                                  "nominal_tc": self.tc0, **quantiles(fin), "histogram": histogram(fin, 40),
-                                  "below_nominal": float(np.mean(fin < self.tc0)) if fin.size else None}  # fmt: skip
+                                  "nominal_tc": self.tc0 * t_, **quantiles(fin), "histogram": histogram(fin, 40),
+                                  "below_nominal": float(np.mean(fin < self.tc0 * t_)) if fin.size else None}  # fmt: skip
         return out
 
 
@@ -448,6 +460,7 @@ def run_uncertainty(
                             {"samples": time.perf_counter() - t0}, getattr(ex, "description", "executor"))  # fmt: skip
     stages = ["samples"]
     res.stages = stages
+    res.units = base.user_units
 
     def done(stage: str, t1: float) -> None:
         res.elapsed[stage] = time.perf_counter() - t1
