@@ -118,7 +118,7 @@ def region_summary(result: RegionResult) -> dict[str, Any]:
         "extraction": result.extra.get("extraction") if result.method == "cosim" else None,
         "root": result.root,
         "solver": result.solver,
-        "xtol": XTOL if result.root == "exact" else None,
+        "xtol": XTOL * result.spec.base.user_units.parameter_factor(result.y_name) if result.root == "exact" else None,
         "outer_parameters": list(result.outer_names),
         "scanned_parameter": result.y_name,
         "points": len(result.outer_values),
