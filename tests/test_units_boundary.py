@@ -18,9 +18,11 @@ import csv
 import json
 import math
 import re
+import zipfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
@@ -452,6 +454,7 @@ class Command:
     csv: tuple[str, ...] = ()
     report: bool = False
     context: Callable[[], dict] = dict
+    compare: Callable[[dict[Variant, Path]], None] | None = None  # the command's own output, compared whole
 
 
 def _spec_argv(command: str, make: Callable[[Variant, Path], dict]) -> Callable[[Variant, Path, Path], list[str]]:
@@ -516,7 +519,81 @@ COMMANDS: dict[str, Command] = {
         ],
         json=("uncertainty.json",),
     ),  # fmt: skip
+    "export-ssp": Command(
+        lambda v, s, o: ["export-ssp", str(s), "--out", str(o / "tow.ssp")],
+        compare=lambda outs: compare_ssp({v: o / "tow.ssp" for v, o in outs.items()}),
+    ),
+    "export-pair": Command(
+        lambda v, s, o: ["export-pair", str(s), "--out", str(o / "tow_pair.fmu")],
+        compare=lambda outs: compare_pair_fmus({v: o / "tow_pair.fmu" for v, o in outs.items()}),
+    ),
 }
+
+
+def _ssp_numbers(path: Path) -> dict[str, tuple[float, str]]:
+    """(value, unit) of every parameter of an SSP package's parameter sets, and its stop time and step."""
+    out: dict[str, tuple[float, str]] = {}
+    with zipfile.ZipFile(path) as z:
+        for name in z.namelist():
+            if name.endswith(".ssv"):
+                root = ET.fromstring(z.read(name))
+                for p in root.iter():
+                    if p.tag.endswith("}Parameter"):
+                        real = next(e for e in p if e.tag.endswith("}Real"))
+                        out[f"{Path(name).stem}.{p.get('name')}"] = (float(real.get("value")), real.get("unit", "1"))
+        ssd = ET.fromstring(z.read("SystemStructure.ssd"))
+        for e in ssd.iter():
+            if e.tag.endswith("}DefaultExperiment") and e.get("stopTime") is not None:
+                out["stopTime"] = (float(e.get("stopTime")), "s")
+            if e.tag.endswith("}Annotation") or e.tag.endswith("}SimulationInformation"):
+                for sub in e.iter():
+                    for attr in ("stepSize", "fixedStepSize"):
+                        if sub.get(attr) is not None:
+                            out[f"step.{attr}"] = (float(sub.get(attr)), "s")
+    return out
+
+
+#: An FMU parameter's unit (as the FMUs declare it) -> kind.
+UNIT_KINDS = {"1": "model", "1/rad": "model", "rad": "angle", "m": "length", "s": "time", "m/s": "speed",
+              "rad/s": "yaw_rate", "N": "force", "kg/m3": "density", "rad.s/m": "gain.k_v", "rad/m": "gain.k_y",
+              "m/s2": "acceleration", "rad/s2": "angular_acceleration"}  # fmt: skip
+
+
+def compare_ssp(paths: dict[Variant, Path]) -> None:
+    """The packages' parameters, each converted by its declared unit, equal the nondimensional ones."""
+    ref = _ssp_numbers(paths[ND])
+    assert len(ref) > 30 and "stopTime" in ref
+    for v, p in paths.items():
+        nums = _ssp_numbers(p)
+        assert set(nums) == set(ref), (v.name, set(nums) ^ set(ref))
+        for key, (x, unit) in nums.items():
+            assert unit == ref[key][1], (key, unit, ref[key][1])
+            kind = "gain.k_r" if key.endswith(".k_r") else UNIT_KINDS[unit]
+            want = ref[key][0] * v.factor(kind)
+            assert abs(x - want) <= 1e-12 * max(abs(x), abs(want)) + 1e-300, (v.name, key, x, want)
+
+
+def compare_pair_fmus(paths: dict[Variant, Path]) -> None:
+    """Each variant's pair FMU, simulated by fmpy for 3 time units, gives the same motion in its units."""
+    from fmpy import simulate_fmu
+
+    runs = {}
+    for v, p in paths.items():
+        t = v.factor("time")
+        runs[v] = simulate_fmu(str(p), stop_time=3.0 * t, output_interval=STEP * t, step_size=STEP * t)
+    ref = runs[ND]
+    kinds = {"time": "time", "y1": "length", "y2": "length", "psi1": "angle", "psi2": "angle", "v1": "speed",
+             "v2": "speed", "r1": "yaw_rate", "r2": "yaw_rate", "delta": "angle", "gamma": "angle",
+             "towline.sin_gamma": "model"}  # fmt: skip
+    assert set(ref.dtype.names) == set(kinds)
+    for v, r in runs.items():
+        assert r.size == ref.size and r.size > 100
+        for name, kind in kinds.items():
+            x, want = r[name] / v.factor(kind), ref[name]
+            scale = np.max(np.abs(want))
+            assert np.max(np.abs(x - want)) <= 1e-9 * scale + 1e-300, (v.name, name)
+
+
 #: Commands that write no answer about a tow in its units (each with the reason).
 NOT_ABOUT_A_TOW = {
     "build": "builds the FMUs",
@@ -556,8 +633,11 @@ def test_the_same_tow_in_three_units_gives_the_same_answers(command, scenario_fi
     outs = {}
     for v in VARIANTS:
         out = tmp_path / v.name
+        out.mkdir()
         assert main(c.argv(v, scenario_files[v], out)) == 0, (command, v.name)
         outs[v] = out
+    if c.compare is not None:
+        c.compare(outs)
     ctx = c.context()
     for name in c.json:
         docs = {}

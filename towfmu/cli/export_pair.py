@@ -58,7 +58,13 @@ def parser() -> CommandParser:
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario JSON file (e.g. scenarios/unstable.json)")
     p.add_argument("--out", type=Path, default=None, help="the .fmu to write (default: ./<scenario>_pair.fmu)")
-    p.add_argument("--step-size", type=float, default=None, help="internal step [L/U] (default: the scenario's)")
+    p.add_argument(
+        "--step-size",
+        type=float,
+        default=None,
+        help="internal step, in the scenario's time unit (s for an SI scenario, L/U for the thesis' "
+        "form; default: the scenario's step size)",
+    )
     p.add_argument("--fmu-dir", type=Path, default=None, help=f"folder of the built FMUs (default {default_fmu_dir()})")
     return p
 

@@ -61,7 +61,7 @@ def pair_outputs(system: SystemDescription) -> Dict[str, tuple]:
 
 def container_description(system: SystemDescription, step_size: float, name: str) -> dict:
     """The toolbox's JSON container description of system (one instance per FMU),
-    stepping with step_size [L/U] inside; name: the container FMU's file name (X.fmu)."""
+    stepping with step_size [the FMUs' time unit: s, or L/U for the thesis' form] inside; name: the container FMU's file name (X.fmu)."""
     system.validate()
     files = [_fmu_file(system, inst) for inst in system.components]
     if len(set(files)) != len(files):
@@ -105,7 +105,7 @@ def _toolbox():
 
 def write_pair_fmu(system: SystemDescription, step_size: float, out: Path, fmu_dir: Optional[Path] = None) -> Path:
     """Write the container FMU of system to out (a path ending in .fmu), from the FMUs in
-    fmu_dir (default: towfmu's fmus/); the container's internal step is step_size [L/U]."""
+    fmu_dir (default: towfmu's fmus/); the container's internal step is step_size [the FMUs' time unit: s, or L/U for the thesis' form]."""
     Assembly, AssemblyError = _toolbox()
     out = Path(out)
     if out.suffix != ".fmu":
