@@ -215,6 +215,23 @@ FIELD_KINDS: dict[str, list[tuple[str, str]]] = {
         (r"^envelope\.speed\[\d+\]$", "speed"),
         (r"^solver\.", "skip"),
     ],
+    "motion.json": [
+        (r"^(tc|step_size|segments\[\d+\])$", "time"),
+        (r"^initial\.y\d$", "length"),
+        (r"^verdict\.(stop_time|divergence_time|period|first_saturation|check_time)$", "time"),
+        (r"^verdict\.(growth_rate|early_rate|late_rate)$", "rate"),
+        (
+            r"^verdict\.(tolerance|period_change|change_per_period|saturated_fraction|perturbation_ratio|n_peaks)$",
+            "model",
+        ),
+        (r"^verdict\.(amplitude|offset|peak)\.y\d$", "length"),
+        (r"^verdict\.(amplitude|offset|peak)\.(psi\d|delta|gamma)$", "angle"),
+        (r"^verdict\.(final_amplitude|extrapolated_amplitude)$", "length"),
+        (r"^verdict\.(rudder_limit|max_gamma)$", "angle"),
+        (r"^linear\.(eigenvalue\[\d\]|degree_of_stability)$", "rate"),
+        (r"^(linear\.period|hopf\.tc_crit|hopf\.period)$", "time"),
+        (r"^hopf\.l1$", "model"),
+    ],
     "uncertainty.json": [
         (r"^nominal_degree_of_stability$", "rate"),
         (r"^(probability_of_instability|wilson_95\[\d\]|clopper_pearson_95\[\d\])$", "model"),
@@ -308,6 +325,12 @@ CSV_KINDS = {
     "v1": "speed", "v2": "speed", "r1": "yaw_rate", "r2": "yaw_rate", "delta": "angle", "gamma": "angle",
     "degree_of_stability": "rate", "critical_frequency": "rate", "degree_design": "rate",
     "degree_pole_placement": "rate", "degree_best_pole_placement": "rate", "n_crossings": "model",
+    # hopf.csv
+    "y1_start": "length", "degree": "rate", "linear_period": "time", "stop_time": "time", "divergence_time": "time",
+    "period": "time", "change_per_period": "model", "A_y1": "length", "A_y2": "length", "A_psi1": "angle",
+    "A_psi2": "angle", "A_delta": "angle", "A_gamma": "angle", "peak_y2": "length", "peak_delta": "angle",
+    "saturated_fraction": "model", "first_saturation": "time", "max_gamma_deg": "model",
+    "normal_form_A_y2": "length", "normal_form_A_delta": "angle", "wall_time_s": "skip",
 }  # fmt: skip
 
 
@@ -349,6 +372,8 @@ def compare_csv(file: str, paths: dict[Variant, Path], rtol: float = 1e-9) -> No
                 assert texts == ref_texts, (file, v.name, col)
                 continue
             assert kind is not None and ref_kind is not None, f"{file}: column {col!r} has no kind"
+            if kind == "skip":
+                continue
             x = np.array([float(t) if t else np.nan for t in texts]) / v.factor(kind)
             ref_x = ref_x / ND.factor("deg" if ref_kind == "deg" else ref_kind)
             if kind in ("deg", "deg_rate"):
@@ -519,6 +544,41 @@ COMMANDS: dict[str, Command] = {
         ],
         json=("uncertainty.json",),
     ),  # fmt: skip
+    "limit-cycle": Command(
+        lambda v, s, o: [
+            "limit-cycle",
+            str(s),
+            "--engine",
+            "reference",
+            "--stop-time",
+            repr(300 * v.factor("time")),
+            "--out",
+            str(o),
+            "--quiet",
+        ],
+        json=("motion.json",),
+    ),
+    "limit-cycle:diagram": Command(
+        lambda v, s, o: [
+            "limit-cycle",
+            str(s),
+            "--engine",
+            "reference",
+            "--tc",
+            f"{1.0 * v.factor('time')!r}:{1.3 * v.factor('time')!r}:2",
+            "--starts",
+            repr(0.01 * v.factor("length")),
+            "--stop-time",
+            repr(200 * v.factor("time")),
+            "--workers",
+            "1",
+            "--out",
+            str(o),
+            "--quiet",
+            "--no-plot",
+        ],
+        csv=("hopf.csv",),
+    ),  # fmt: skip
     "export-ssp": Command(
         lambda v, s, o: ["export-ssp", str(s), "--out", str(o / "tow.ssp")],
         compare=lambda outs: compare_ssp({v: o / "tow.ssp" for v, o in outs.items()}),
@@ -607,8 +667,8 @@ def test_every_command_is_in_the_table() -> None:
     declared to speak about no tow."""
     from towfmu.cli.main import COMMANDS as CLI
 
-    pending = {"limit-cycle", "export-ssp", "export-pair"} - set(COMMANDS)
-    assert set(CLI) == set(COMMANDS) | set(NOT_ABOUT_A_TOW) | pending
+    pending: set[str] = set()
+    assert set(CLI) == {c.split(":")[0] for c in COMMANDS} | set(NOT_ABOUT_A_TOW) | pending
     assert not pending, f"commands not yet compared across units: {sorted(pending)}"
 
 

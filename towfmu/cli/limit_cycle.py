@@ -15,6 +15,11 @@ monolithic reference, and the unstable cycle the motion lingers on there) at tho
 ``--tension``, ``--length``, ``--xp1``, ``--xp2`` and ``--rudder-limit`` override the scenario's
 (the name becomes e.g. ``unstable_l4_xp1-0_xp2-0.25``).
 
+Every value is in the scenario's units (for an SI scenario: ``--tension`` in N, ``--length``,
+``--xp1``, ``--xp2``, ``--starts`` in m, ``--tc``, ``--edges``, ``--stop-time``, ``--step-size`` in
+s), and so is everything printed and written; the runs themselves are made on the scenario's
+nondimensional twin (:func:`towfmu.scenario.schema.nondimensional_twin`), the model's units.
+
 Bad input is one line ``error: <field>: <reason>`` on stderr and exit status 2; a failure to run
 (FMUs not built, ...) exit status 1.
 
@@ -47,7 +52,9 @@ from towfmu.nonlinear import (
 )
 from towfmu.nonlinear.cycle import DEFAULT_STEP
 from towfmu.nonlinear.motion import DEFAULT_TOLERANCE
+from towfmu.presentation.nonlinear import limit_cycle_json
 from towfmu.scenario import STATE_NAMES, Controller, Scenario, load_scenario
+from towfmu.scenario.schema import nondimensional_twin
 
 __all__ = ["main", "parse_tc"]
 
@@ -133,12 +140,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tc", metavar="A:B:N", default=None,
                    help="Hopf diagram: N values of TC from A to B (or a,b,c) at the scenario's T, l, xp")  # fmt: skip
     p.add_argument("--stop-time", metavar="T", default=None,
-                   help=f"longest run [time units] (default {DEFAULT_MAX_TIME:g}); a run is extended up to T while "
+                   help=f"longest run, in the scenario's time unit (s for SI; default {DEFAULT_MAX_TIME:g} L/U); a run is extended up to T while "
                    "its envelope still changes")  # fmt: skip
     p.add_argument("--step-size", metavar="H", default=None,
-                   help=f"communication step [time units] (default {DEFAULT_STEP:g})")  # fmt: skip
+                   help=f"communication step, in the scenario's time unit (s for SI; default {DEFAULT_STEP:g} L/U)")  # fmt: skip
     p.add_argument("--starts", metavar="A,B", default=None,
-                   help="--tc: initial offsets y1(0) [ship lengths] (default 0.01 and 0.5 l)")  # fmt: skip
+                   help="--tc: initial offsets y1(0) [ship lengths, m for SI] (default 0.01 L and 0.5 l)")  # fmt: skip
     p.add_argument("--edges", metavar="TC,...", default=None,
                    help="--tc: also find the basin edge (largest y1(0) that returns) at these TC "
                    "(bisection with the monolithic reference, ~10-45 s each)")  # fmt: skip
@@ -161,15 +168,19 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _overrides(scenario: Scenario, args: argparse.Namespace) -> Scenario:
-    """The scenario with --tension, --length, --xp1, --xp2, --rudder-limit applied (re-validated)."""
+    """The scenario with --tension, --length, --xp1, --xp2, --rudder-limit applied (re-validated);
+    the values in the scenario's units."""
+    units = scenario.user_units
     changes: dict = {}
     tags = []
-    for opt, key, tag in (("tension", "tension", "T"), ("length", "length", "l"), ("xp1", "attachment_leading", "xp1-"),
-                          ("xp2", "attachment_trailing", "xp2-")):  # fmt: skip
+    for opt, key, tag, kind in (("tension", "tension", "T", "force"), ("length", "length", "l", "length"),
+                                ("xp1", "attachment_leading", "xp1-", "length"),
+                                ("xp2", "attachment_trailing", "xp2-", "length")):  # fmt: skip
         text = getattr(args, opt)
         if text is not None:
-            changes[key] = _number(text, f"--{opt}")
-            tags.append(f"{tag}{changes[key]:g}")
+            value = _number(text, f"--{opt}")
+            changes[key] = units.from_user(value, kind)
+            tags.append(f"{tag}{value:g}")
     if args.rudder_limit is not None:
         c = scenario.controller
         lim = _positive(args.rudder_limit, "--rudder-limit")
@@ -191,16 +202,19 @@ def _number(text: str, field: str) -> float:
 
 
 def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
-    scenario = _overrides(load_scenario(args.scenario), args)
+    given = _overrides(load_scenario(args.scenario), args)
+    units = given.user_units
+    ft, fl = units.factor("time"), units.factor("length")
+    scenario = nondimensional_twin(given)  # the runs in the model's units; the boundary converts
     options: dict = {"engine": args.engine, "signal": args.signal}
     if args.fmu_dir is not None:
         options["fmu_dir"] = args.fmu_dir
-    max_time = _positive(args.stop_time, "--stop-time") if args.stop_time is not None else DEFAULT_MAX_TIME
-    step = _positive(args.step_size, "--step-size") if args.step_size is not None else DEFAULT_STEP
+    max_time = _positive(args.stop_time, "--stop-time") / ft if args.stop_time is not None else DEFAULT_MAX_TIME
+    step = _positive(args.step_size, "--step-size") / ft if args.step_size is not None else DEFAULT_STEP
     if step >= max_time:
-        raise ScenarioError("--step-size", f"must be smaller than the stop time {max_time:g}, got {step:g}")
+        raise ScenarioError("--step-size", f"must be smaller than the stop time {max_time * ft:g}, got {step * ft:g}")
     if max_time / step > 1e7:
-        raise ScenarioError("--step-size", f"{max_time / step:.3g} steps to t = {max_time:g}: too many")
+        raise ScenarioError("--step-size", f"{max_time / step:.3g} steps to t = {max_time * ft:g}: too many")
     options.update(max_time=max_time, step_size=step)
     if args.tolerance is not None:
         tol = _positive(args.tolerance, "--tolerance")
@@ -217,27 +231,17 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
         if args.out is not None:
             args.out.mkdir(parents=True, exist_ok=True)
             out = args.out / "motion.json"
-            doc = {
-                "scenario": r.scenario, "tc": r.tc, "initial": r.initial, "engine": r.engine,
-                "step_size": r.step_size, "segments": r.segments, "wall_time_s": r.wall_time,
-                "verdict": r.verdict.to_json_dict(),
-                "linear": {"eigenvalue": [r.linear.eigenvalue.real, r.linear.eigenvalue.imag],
-                           "degree_of_stability": r.linear.degree, "period": r.linear.period},
-                "hopf": None if r.hopf is None else {"tc_crit": r.hopf.tc, "kind": r.hopf.kind, "l1": r.hopf.l1,
-                                                     "period": r.hopf.period},
-            }  # fmt: skip
-            out.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
+            out.write_text(json.dumps(limit_cycle_json(r, units), indent=2) + "\n", encoding="utf-8")
             files.append(out)
-        return r.describe(), files
-    tcs = parse_tc(args.tc)
-    starts = _list(args.starts, "--starts") if args.starts is not None else None
+        return r.describe(units), files
+    tcs = [x / ft for x in parse_tc(args.tc)]
+    starts = [x / fl for x in _list(args.starts, "--starts")] if args.starts is not None else None
     if starts is not None:
         for a in starts:
             if a >= scenario.towline.length:
-                raise ScenarioError(
-                    "--starts", f"y1(0) = {a:g} puts the towline past 90 degrees (l = {scenario.towline.length:g})"
-                )
-    edges = _list(args.edges, "--edges") if args.edges is not None else None
+                raise ScenarioError("--starts", f"y1(0) = {a * fl:g} puts the towline past 90 degrees "
+                                    f"(l = {scenario.towline.length * fl:g})")  # fmt: skip
+    edges = [x / ft for x in _list(args.edges, "--edges")] if args.edges is not None else None
     from towfmu.studies.executors import make_executor
 
     out_dir = args.out if args.out is not None else Path("results") / "limit_cycle" / scenario.name
@@ -247,18 +251,18 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
                              edge_options={"signal": args.signal}, **options)  # fmt: skip
         except Interrupted as exc:  # the runs done as a partial table, then the interrupt
             if isinstance(exc.partial, HopfDiagram):
-                write_hopf_csv(exc.partial, out_dir / "hopf.csv")
+                write_hopf_csv(exc.partial, out_dir / "hopf.csv", units)
                 if exc.partial.edges:
-                    write_edges_csv(exc.partial, out_dir / "hopf_edges.csv")
+                    write_edges_csv(exc.partial, out_dir / "hopf_edges.csv", units)
                 total = len(tcs) * (len(starts) if starts is not None else 2)
                 exc.summary = f"{len(exc.partial.rows)} of {total} runs kept in {out_dir / 'hopf.csv'}"
             raise
-    files = [write_hopf_csv(d, out_dir / "hopf.csv")]
+    files = [write_hopf_csv(d, out_dir / "hopf.csv", units)]
     if d.edges:
-        files.append(write_edges_csv(d, out_dir / "hopf_edges.csv"))
+        files.append(write_edges_csv(d, out_dir / "hopf_edges.csv", units))
     if not args.no_plot:
-        files.append(plot_hopf(d, out_dir / "hopf.png"))
-    return d.summary(), files
+        files.append(plot_hopf(d, out_dir / "hopf.png", units))
+    return d.summary(units), files
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:

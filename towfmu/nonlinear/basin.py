@@ -13,6 +13,7 @@ from towfmu.master.execution import SimulationResult
 from towfmu.nonlinear.cycle import limit_cycle
 from towfmu.nonlinear.motion import CYCLE_SIGNALS, MotionVerdict, envelope
 from towfmu.nonlinear.normal_form import linear_prediction, with_time_constant
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 from towfmu.scenario import Scenario
 
 # --------------------------------------------------------------------------- the basin edge
@@ -45,20 +46,11 @@ class BasinEdge:
     cycle_amplitudes: dict[str, float] = field(default_factory=dict)
     eigenvalue: complex = 0j
 
-    def describe(self) -> str:
-        """One line."""
-        if not self.found:
-            return f"TC = {self.tc}: every start up to {self.state}(0) = {self.outside:g} returns (no edge found)"
-        cyc = "; the motion does not linger near it (< 3 periods): no unstable cycle measured"
-        if self.cycle_amplitude is not None:
-            cyc = (
-                f"; near it the motion lingers on the unstable cycle: A({self.signal}) = {self.cycle_amplitude:.4g}, "
-                f"period {self.cycle_period:.5g}, for ~{self.linger:.0f} time units"
-            )
-        return (
-            f"TC = {self.tc:g}: basin edge {self.state}(0) in [{self.inside:.5g}, {self.outside:.5g}]{cyc} "
-            f"({len(self.runs)} runs, {self.engine}, {self.wall_time:.1f} s)"
-        )
+    def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
+        """One line (:func:`towfmu.presentation.nonlinear.basin_edge_text`)."""
+        from towfmu.presentation.nonlinear import basin_edge_text
+
+        return basin_edge_text(self, units)
 
 
 #: A basin edge reports the unstable cycle only if the motion lingers on it this many periods.

@@ -27,6 +27,7 @@ from towfmu.nonlinear.motion import (
     envelope,
 )
 from towfmu.nonlinear.normal_form import HopfPoint, LinearPrediction, linear_prediction, nearest_hopf
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 from towfmu.scenario import Scenario
 
 #: The perturbations' gap must shrink below this factor (stable) or grow above its inverse (unstable).
@@ -63,28 +64,12 @@ class LimitCycleResult:
     step_size: float
     result: Optional[SimulationResult] = field(default=None, repr=False)
 
-    def describe(self) -> str:
-        """The report of ``python -m towfmu.limit_cycle SCENARIO``."""
-        v = self.verdict
-        runs = " -> ".join(f"{s:g}" for s in self.segments)
-        lines = [
-            f"{self.scenario}: TC = {self.tc if self.tc is not None else 'given gains'}, "
-            f"{self.engine} (step {self.step_size:g}), run to t = {runs} ({self.wall_time:.1f} s)",
-            v.describe(),
-            self.linear.describe(),
-        ]
-        if v.period is not None and self.linear.period:
-            lines.append(f"  simulated period / linear period = {v.period / self.linear.period:.4f}")
-        if self.hopf is not None:
-            lines.append(self.hopf.describe())
-            if self.normal_form is not None:
-                amp, per = self.normal_form
-                side = "unstable" if self.hopf.l1 > 0 else "stable"
-                a = ", ".join(f"{k} {amp[k]:.3g}" for k in ("y2", "y1", "delta", "gamma"))
-                lines.append(f"  normal form: an {side} cycle at this TC, period {per:.5g}, amplitudes {a}")
-            else:
-                lines.append("  normal form: no cycle at this TC (on the other side of TC_crit)")
-        return "\n".join(lines)
+    def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
+        """The report of ``towfmu limit-cycle SCENARIO`` (:func:`towfmu.presentation.nonlinear.limit_cycle_text`)."""
+        from towfmu.nonlinear.motion import PERTURBATION
+        from towfmu.presentation.nonlinear import limit_cycle_text
+
+        return limit_cycle_text(self, units, PERTURBATION)
 
 
 def _run_cosim(scenario: Scenario, h: float, master: str, fmu_dir: Optional[Path]) -> Any:

@@ -16,6 +16,7 @@ from towfmu.nonlinear.basin import BasinEdge, _edge_task
 from towfmu.nonlinear.cycle import DEFAULT_STEP, limit_cycle
 from towfmu.nonlinear.motion import MotionVerdict
 from towfmu.nonlinear.normal_form import HopfPoint, hopf_points, linear_prediction, with_time_constant
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 from towfmu.scenario import Scenario
 
 # --------------------------------------------------------------------------- across TC
@@ -73,39 +74,11 @@ class HopfDiagram:
         c = self.tc_crit
         return next((p for p in self.hopf if p.tc == c), None)
 
-    def summary(self) -> str:
-        """What the diagram shows, in a few lines."""
-        lines = [
-            f"Hopf diagram of {self.name}: T = {self.tension:g}, l = {self.length:g}, xp1 = {self.xp1:g}, "
-            f"xp2 = {self.xp2:g}, rudder limit {self.rudder_limit:g} rad; {self.engine} step {self.step_size:g}, "
-            f"runs up to t = {self.max_time:g}; {len(self.rows)} runs in {self.elapsed:.1f} s ({self.executor})"
-        ]
-        hp = self.point()
-        lines.append(hp.describe() if hp is not None else "no Hopf point in TC found")
-        lines.append(f"{'TC':>8} {'degree':>10} {'y1(0)':>7}  {'verdict':<12} {'A(y2)':>9} {'A(delta)':>9} "
-                     f"{'max|delta|':>10} {'period':>8} {'sat':>4} {'t_end':>8}")  # fmt: skip
-        for r in self.rows:
-            v = r.verdict
-            tag = v.verdict + ("" if v.settled else "?")
-            lines.append(
-                f"{r.tc:8.5g} {r.degree:+10.3e} {r.start:7.3g}  {tag:<12} "
-                f"{v.amplitude.get(self.signal, math.nan):9.4g} {v.amplitude.get('delta', math.nan):9.4g} "
-                f"{v.peak.get('delta', math.nan):10.4g} {v.period or math.nan:8.4g} "
-                f"{'yes' if v.saturated else 'no':>4} {v.stop_time:8.5g}"
-            )
-        lines.append(
-            "(verdict?: not settled at the end of the run; A: (max - min)/2 and max|delta| over the last period; "
-            "sat: the rudder at its limit then)"
-        )
-        for e in self.edges:
-            lines.append(e.describe())
-            nf = hp.cycle(e.eigenvalue) if hp is not None and e.eigenvalue else None
-            if nf is not None:
-                lines.append(
-                    f"  normal form there: A({e.signal}) = {nf[0].get(e.signal, math.nan):.4g}, "
-                    f"A(delta) = {nf[0]['delta']:.4g}, period {nf[1]:.5g}"
-                )
-        return "\n".join(lines)
+    def summary(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
+        """What the diagram shows, in a few lines (:func:`towfmu.presentation.nonlinear.hopf_diagram_text`)."""
+        from towfmu.presentation.nonlinear import hopf_diagram_text
+
+        return hopf_diagram_text(self, units)
 
 
 def _diagram_task(

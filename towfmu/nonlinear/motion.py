@@ -12,6 +12,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from towfmu.errors import ScenarioError
 from towfmu.master.execution import SimulationResult
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 
 #: Default shortest envelope fit window [time units].
 DEFAULT_MIN_WINDOW = 100.0
@@ -167,53 +168,16 @@ class MotionVerdict:
     perturbation_ratio: Optional[float] = None
     check_time: Optional[float] = None
 
-    def _exponent(self) -> str:
-        r, t = self.perturbation_ratio, self.check_time
-        if r is None or t is None or not (math.isfinite(r) and r > 0.0 and t > 0.0):
-            return ""
-        return f": Floquet exponent ~ {math.log(r) / t:+.3g}/time unit"
-
     @property
     def is_cycle(self) -> bool:
         """The verdict is a limit cycle."""
         return self.verdict == "limit cycle"
 
-    def describe(self) -> str:
-        """A few lines for a terminal."""
-        head = f"{self.verdict}{'' if self.settled else ' (not settled)'}"
-        lines = [f"motion of {self.signal}: {head}"]
-        if self.verdict == "diverges":
-            lines.append(f"  the run stopped at t = {self.stop_time:.6g}: {self.message}")
-        if self.period is not None:
-            lines.append(f"  period {self.period:.6g} (relative change over the window {_pct(self.period_change)})")
-        if self.change_per_period is not None:
-            lines.append(
-                f"  envelope: {_pct(self.change_per_period)} per period (tolerance {self.tolerance:g}); "
-                f"rate {self.growth_rate:+.4g}/time unit (first half {self.early_rate:+.4g}, "
-                f"second half {self.late_rate:+.4g})"
-            )
-        amp = ", ".join(f"{k} {v:.4g}" for k, v in self.amplitude.items())
-        lines.append(f"  amplitudes (max - min)/2 over the last period: {amp}")
-        if self.verdict == "diverges":
-            pk = ", ".join(f"{k} {v:.4g}" for k, v in self.peak.items())
-            lines.append(f"  largest magnitudes over the last period: {pk}")
-        if self.rudder_limit is not None:
-            sat = "yes" if self.saturated else "no"
-            lines.append(
-                f"  rudder saturates (+-{self.rudder_limit:g} rad) on the last period: {sat}"
-                f" ({100 * (self.saturated_fraction or 0.0):.0f}% of it); first at its limit: "
-                f"{'never' if self.first_saturation is None else f't = {self.first_saturation:.6g}'}"
-            )
-        if self.max_gamma is not None:
-            lines.append(f"  largest towline angle of the run: {math.degrees(self.max_gamma):.1f} deg")
-        lines.append(f"  evidence: {self.evidence}")
-        if self.stability is not None:
-            lines.append(
-                f"  stability check: {self.stability} (the gap to runs from the final state scaled by "
-                f"1 +- {PERTURBATION:g} changed by x{self.perturbation_ratio:.4g} in {self.check_time:.6g} time units"
-                f"{self._exponent()})"
-            )
-        return "\n".join(lines)
+    def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
+        """A few lines for a terminal (:func:`towfmu.presentation.nonlinear.motion_text`)."""
+        from towfmu.presentation.nonlinear import motion_text
+
+        return motion_text(self, units, PERTURBATION)
 
     def to_json_dict(self) -> dict[str, Any]:
         """A JSON-ready dict (nan becomes None)."""

@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from towfmu.errors import ScenarioError
 from towfmu.names import STATE_ORDER
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 from towfmu.scenario import Controller, Scenario
 from towfmu.studies.crossing import crossings
 from towfmu.studies.parameters import AnalyticModel
@@ -37,11 +38,11 @@ class LinearPrediction:
     frequency: float
     period: Optional[float]
 
-    def describe(self) -> str:
-        """One line."""
-        z = self.eigenvalue
-        per = f", period 2 pi/Im = {self.period:.6g}" if self.period else ""
-        return f"linear: critical eigenvalue {z.real:+.6g} {z.imag:+.6g}i (degree of stability {self.degree:+.4g}){per}"
+    def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
+        """One line (:func:`towfmu.presentation.nonlinear.linear_text`)."""
+        from towfmu.presentation.nonlinear import linear_text
+
+        return linear_text(self, units)
 
 
 def linear_prediction(scenario: Scenario) -> LinearPrediction:
@@ -182,14 +183,11 @@ class HopfPoint:
         w = abs(eigenvalue.imag) + self.c1.imag * r2
         return {k: v * r for k, v in self.mode.items()}, (2.0 * math.pi / w if w > 0.0 else math.nan)
 
-    def describe(self) -> str:
-        """One line."""
-        side = "below" if (self.l1 > 0) == (self.direction > 0) else "above"
-        what = "an unstable" if self.l1 > 0 else "a stable"
-        return (
-            f"Hopf point TC_crit = {self.tc:.6g} (period {self.period:.5g}): {self.kind}, first Lyapunov "
-            f"coefficient l1 = {self.l1:+.4g}; {what} cycle {side} TC_crit"
-        )
+    def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
+        """One line (:func:`towfmu.presentation.nonlinear.hopf_point_text`)."""
+        from towfmu.presentation.nonlinear import hopf_point_text
+
+        return hopf_point_text(self, units)
 
 
 def _mode_amplitudes(scenario: Scenario, q: NDArray) -> dict[str, float]:

@@ -12,6 +12,8 @@ from numpy.typing import NDArray
 
 from towfmu.nonlinear.diagram import HopfDiagram
 from towfmu.nonlinear.motion import CYCLE_SIGNALS
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, SIGNAL_KINDS, Units
+from towfmu.presentation.nonlinear import edge_row, hopf_row, signal_factor
 
 #: The possible verdicts of :func:`classify_motion`.
 VERDICTS = ("decays", "limit cycle", "grows", "diverges", "undecided")
@@ -31,28 +33,22 @@ def _f(x: Optional[float]) -> str:
     return "" if x is None or not math.isfinite(x) else repr(float(x))
 
 
-def write_hopf_csv(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
+def _cell(x: object) -> object:
+    """A float (or None) as its exact shortest text; a verdict, flag or count as it is."""
+    return _f(x) if isinstance(x, float) or x is None else x
+
+
+def write_hopf_csv(diagram: HopfDiagram, path: Union[str, Path], units: Units = NONDIMENSIONAL_UNITS) -> Path:
     """One row per run (columns :data:`HOPF_CSV_COLUMNS`; amplitudes over the last period: of the
     cycle for "limit cycle", of the last swing before the stop for "diverges"); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    hp = diagram.point()
+
     with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(HOPF_CSV_COLUMNS)
         for r in diagram.rows:
-            v = r.verdict
-            nf = hp.cycle(complex(r.degree, r.frequency)) if hp is not None else None
-            a = v.amplitude
-            w.writerow([
-                _f(r.tc), _f(r.start), _f(r.degree), _f(2 * math.pi / r.frequency if r.frequency else None),
-                v.verdict, v.settled, _f(v.stop_time), _f(v.divergence_time), _f(v.period), _f(v.change_per_period),
-                *(_f(a.get(k)) for k in CYCLE_SIGNALS), _f(v.peak.get("y2")), _f(v.peak.get("delta")),
-                "" if v.saturated is None else v.saturated,
-                _f(v.saturated_fraction), _f(v.first_saturation),
-                _f(math.degrees(v.max_gamma) if v.max_gamma is not None else None),
-                _f(nf[0]["y2"] if nf else None), _f(nf[0]["delta"] if nf else None), _f(r.wall_time),
-            ])  # fmt: skip
+            w.writerow([_cell(c) for c in hopf_row(diagram, r, CYCLE_SIGNALS, units)])
     return path
 
 
@@ -63,23 +59,17 @@ EDGE_CSV_COLUMNS = (
 )  # fmt: skip
 
 
-def write_edges_csv(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
+def write_edges_csv(diagram: HopfDiagram, path: Union[str, Path], units: Units = NONDIMENSIONAL_UNITS) -> Path:
     """One row per basin edge (columns :data:`EDGE_CSV_COLUMNS`; A_*: the unstable cycle the motion
     lingers on, empty if it does not linger; normal_form_*: the normal form's cycle there)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    hp = diagram.point()
+
     with path.open("w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(EDGE_CSV_COLUMNS)
         for e in diagram.edges:
-            nf = hp.cycle(e.eigenvalue) if hp is not None and e.eigenvalue else None
-            w.writerow([
-                _f(e.tc), _f(e.eigenvalue.real if e.eigenvalue else None), _f(e.inside), _f(e.outside), e.found,
-                _f(e.cycle_period), _f(e.linger), *(_f(e.cycle_amplitudes.get(k)) for k in CYCLE_SIGNALS),
-                _f(nf[0]["y2"] if nf else None), _f(nf[0]["delta"] if nf else None), _f(nf[1] if nf else None),
-                len(e.runs), _f(e.wall_time),
-            ])  # fmt: skip
+            w.writerow([_cell(c) for c in edge_row(diagram, e, CYCLE_SIGNALS, units)])
     return path
 
 
@@ -92,7 +82,7 @@ _MARKERS = {
 }
 
 
-def plot_hopf(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
+def plot_hopf(diagram: HopfDiagram, path: Union[str, Path], units: Units = NONDIMENSIONAL_UNITS) -> Path:
     """Two panels against TC: the amplitude of y2 and of delta of where each run ends up (0 for
     "decays", the cycle's for "limit cycle", the last period's for "undecided" and "grows";
     "diverges" in a band at the top: no bounded motion), markers by verdict (filled: the small
@@ -109,18 +99,20 @@ def plot_hopf(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
     sig = diagram.signal
     fig, axes = plt.subplots(2, 1, figsize=(7.5, 7.4), sharex=True, constrained_layout=True)
     hp = diagram.point()
-    grid = diagram.curve_tc
+    ft, fl = units.factor("time"), units.factor("length")
+    fa = {sig: signal_factor(sig, units), "delta": 1.0}  # amplitudes in the scenario's units
+    grid = diagram.curve_tc * ft
     nf_curve: dict[str, NDArray] = {}
     if hp is not None and grid.size:
         amps = [hp.cycle(complex(z)) for z in diagram.curve_eigenvalue]
-        nf_curve = {k: np.array([a[0][k] if a else np.nan for a in amps]) for k in (sig, "delta")}
-    tcs = sorted({r.tc for r in diagram.rows})
+        nf_curve = {k: np.array([a[0][k] * fa[k] if a else np.nan for a in amps]) for k in (sig, "delta")}
+    tcs = sorted({r.tc * ft for r in diagram.rows})
     dx = 0.12 * (min(np.diff(tcs)) if len(tcs) > 1 else 0.05 * tcs[0])
     unbounded = ("diverges",)
     for ax, name in zip(axes, (sig, "delta"), strict=True):
-        bounded = [0.0 if r.verdict.verdict == "decays" else r.verdict.amplitude.get(name, 0.0)
+        bounded = [0.0 if r.verdict.verdict == "decays" else r.verdict.amplitude.get(name, 0.0) * fa[name]
                    for r in diagram.rows if r.verdict.verdict not in unbounded]  # fmt: skip
-        edges = [(e.tc, e.cycle_amplitudes[name]) for e in diagram.edges if name in e.cycle_amplitudes]
+        edges = [(e.tc * ft, e.cycle_amplitudes[name] * fa[name]) for e in diagram.edges if name in e.cycle_amplitudes]
         curve = nf_curve.get(name, np.zeros(0))
         top = max(bounded + [b for _, b in edges] + [float(np.nanmax(curve)) if np.isfinite(curve).any() else 0.0]
                   + ([diagram.rudder_limit] if name == "delta" else []) + [1e-3])  # fmt: skip
@@ -131,15 +123,17 @@ def plot_hopf(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
         for i, start in enumerate(diagram.starts):
             for v_name in VERDICTS:
                 pts = [
-                    (r.tc + i * dx, r.verdict) for r in diagram.rows if r.start == start and r.verdict.verdict == v_name
+                    (r.tc * ft + i * dx, r.verdict)
+                    for r in diagram.rows
+                    if r.start == start and r.verdict.verdict == v_name
                 ]
                 if not pts:
                     continue
                 m, c = _MARKERS[v_name]
-                ys = [band if v_name in unbounded else 0.0 if v_name == "decays" else v.amplitude.get(name, math.nan)
-                      for _, v in pts]  # fmt: skip
+                ys = [band if v_name in unbounded else 0.0 if v_name == "decays"
+                      else v.amplitude.get(name, math.nan) * fa[name] for _, v in pts]  # fmt: skip
                 ax.plot([x for x, _ in pts], ys, m, ls="none", ms=8 if i == 0 else 10, color=c,
-                        mfc=c if i == 0 else "none", mew=1.5, label=f"{v_name}, y1(0) = {start:g}")  # fmt: skip
+                        mfc=c if i == 0 else "none", mew=1.5, label=f"{v_name}, y1(0) = {start * fl:g}")  # fmt: skip
         if edges:
             ax.plot([a for a, _ in edges], [b for _, b in edges], "D", color="tab:purple", mfc="none", ms=8, mew=1.5,
                     label="unstable cycle, simulated (basin edge)")  # fmt: skip
@@ -150,21 +144,29 @@ def plot_hopf(diagram: HopfDiagram, path: Union[str, Path]) -> Path:
                 va="top", fontsize=6.5, transform=ax.get_yaxis_transform(), color="tab:red")  # fmt: skip
         ax.set_ylim(0.0, 1.22 * top)
         if hp is not None:
-            ax.axvline(hp.tc, color="k", lw=0.8, ls=":")
+            ax.axvline(hp.tc * ft, color="k", lw=0.8, ls=":")
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(0.0, 0.84))
     if hp is not None:
-        axes[1].annotate(f"TC_crit = {hp.tc:.4f} ({hp.kind})", (hp.tc, 0.02), xycoords=("data", "axes fraction"),
+        axes[1].annotate(f"TC_crit = {hp.tc * ft:.4f} ({hp.kind})", (hp.tc * ft, 0.02), xycoords=("data", "axes fraction"),
                          xytext=(4, 2), textcoords="offset points", fontsize=8)  # fmt: skip
-    axes[0].set_ylabel(f"amplitude of {sig} [ship lengths]")
-    axes[1].set_ylabel("amplitude of delta [rad]")
-    axes[1].set_xlabel("control time constant TC")
-    fig.suptitle(
-        f"{diagram.name}: T = {diagram.tension:g}, l = {diagram.length:g}, xp1 = {diagram.xp1:g}, "
-        f"xp2 = {diagram.xp2:g}, rudder limit {diagram.rudder_limit:g} rad "
-        f"({diagram.engine}, step {diagram.step_size:g})",
-        fontsize=9,
+    sig_unit = (
+        units.unit(SIGNAL_KINDS.get(sig, "dimensionless"))
+        if units.si
+        else ("ship lengths" if sig.startswith("y") else "rad")
     )
+    axes[0].set_ylabel(f"amplitude of {sig} [{sig_unit}]")
+    axes[1].set_ylabel("amplitude of delta [rad]")
+    axes[1].set_xlabel("control time constant TC [s]" if units.si else "control time constant TC")
+    if units.si:
+        title = (f"{diagram.name}: T = {diagram.tension * units.factor('force'):g} N, l = {diagram.length * fl:g} m, "
+                 f"xp1 = {diagram.xp1 * fl:g} m, xp2 = {diagram.xp2 * fl:g} m, rudder limit {diagram.rudder_limit:g} rad "
+                 f"({diagram.engine}, step {diagram.step_size * ft:g} s)")  # fmt: skip
+    else:
+        title = (f"{diagram.name}: T = {diagram.tension:g}, l = {diagram.length:g}, xp1 = {diagram.xp1:g}, "
+                 f"xp2 = {diagram.xp2:g}, rudder limit {diagram.rudder_limit:g} rad "
+                 f"({diagram.engine}, step {diagram.step_size:g})")  # fmt: skip
+    fig.suptitle(title, fontsize=9)
     fig.savefig(path, dpi=120)
     plt.close(fig)
     return path

@@ -577,6 +577,23 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
     }
 
 
+def nondimensional_twin(scenario: Scenario) -> Scenario:
+    """The same tow in the thesis' nondimensional form: the model underneath an SI scenario (ships,
+    towline, controller and initial state as they are; the simulation block divided by L/U) as a
+    scenario of its own, for an analysis that runs the FMUs in the model's units. A nondimensional
+    scenario is its own twin."""
+    if not scenario.is_si:
+        return scenario
+    t = scenario.scale.time
+    sim = scenario.simulation
+    nd = dataclasses.replace(
+        scenario, scale=NONDIMENSIONAL, units=None, ship_lengths=(1.0, 1.0), notes=(),
+        simulation=dataclasses.replace(sim, step_size=sim.step_size / t, stop_time=sim.stop_time / t,
+                                       output_interval=sim.output_interval / t),
+    )  # fmt: skip
+    return parse_scenario(scenario_to_dict(nd), origin=f"<{scenario.name}, nondimensional>")
+
+
 def check_gains(scenario: Scenario) -> tuple[float, float, float, float]:
     """Resolve the controller gains now, turning a failure into a ScenarioError.
 
