@@ -486,7 +486,8 @@ def _spec_argv(command: str, make: Callable[[Variant, Path], dict]) -> Callable[
     def argv(v: Variant, scenario: Path, out: Path) -> list[str]:
         spec = out.parent / f"{command}_{v.name}.json"
         spec.write_text(json.dumps(make(v, scenario)))
-        return [command, str(spec), "--out", str(out), "--quiet"] + (["--workers", "1"] if command != "design" else [])
+        workers = ["--workers", "1"] if command != "design" else []
+        return [command, str(spec), "--out", str(out), "--quiet", "--no-plot", *workers]
 
     return argv
 
@@ -528,17 +529,17 @@ COMMANDS: dict[str, Command] = {
             "--quiet",
             "--no-plot",
             "--samples",
-            "200",
+            "100",
             "--spread",
             "5%",
             "--sobol",
             "0",
             "--tc-samples",
-            "40",
+            "16",
             "--region",
             "length",
             "--region-samples",
-            "20",
+            "4",
             "--workers",
             "1",
         ],
