@@ -636,6 +636,29 @@ def unstable_linearisation() -> str:
 
 
 @generator
+def mariner_si_linearisation() -> str:
+    """``towfmu run mariner_tow --stop-time 0 --linearize analytic``: the verdict, sensitivities and
+    margins of an SI scenario, in SI."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = _command(["towfmu.run", "scenarios/mariner_tow.json", "--stop-time", "0", "--linearize", "analytic",
+                        "--out", tmp]).replace(tmp, "DIR")  # fmt: skip
+    return "```\n$ towfmu run scenarios/mariner_tow.json --stop-time 0 --linearize analytic --out DIR\n" + out + "```\n"
+
+
+@generator
+def tug_barge_linearisation() -> str:
+    """``towfmu run tug_barge --stop-time 0 --linearize both``: the bundled SI tug-and-barge tow."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = _command(["towfmu.run", "scenarios/tug_barge.json", "--stop-time", "0", "--linearize", "analytic",
+                        "--out", tmp]).replace(tmp, "DIR")  # fmt: skip
+    return "```\n$ towfmu run scenarios/tug_barge.json --stop-time 0 --linearize analytic --out DIR\n" + out + "```\n"
+
+
+@generator
 def unstable_mode_notes() -> str:
     """The critical mode of scenarios/unstable.json (closed form)."""
     from towfmu.linear.eigen import eigen_analysis

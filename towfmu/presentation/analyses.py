@@ -335,7 +335,7 @@ def eigen_table(analysis: Any, units: Units = NONDIMENSIONAL_UNITS) -> str:
     lines.append("-" * 64)
     band = f"+-{analysis.tolerance:g} per L/U" if units.si else f"+-{analysis.tolerance:g}"
     lines.append(
-        f"degree of stability {analysis.degree_of_stability * r:.6e}{unit_suffix('rate', units)}: {analysis.verdict} "
+        f"degree of stability {analysis.degree_of_stability * r:.6e}{' 1/s' if units.si else ''}: {analysis.verdict} "
         f"(marginal band {band})"
     )
     return "\n".join(lines)
