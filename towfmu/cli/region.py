@@ -49,12 +49,16 @@ def build_parser() -> argparse.ArgumentParser:
         help="region spec JSON (e.g. scenarios/studies/appendix_l.json) or a bundled spec by name (appendix_l)",
     )
     g = p.add_argument_group("scripted region (no SPEC): critical TC against l for a family of tensions")
-    g.add_argument("--tension", metavar="T", nargs="+", help="tensions: numbers and/or start:stop:step ranges")
-    g.add_argument("--length", metavar="RANGE", help="towline lengths: start:stop:step or a,b,c [ship lengths]")
+    g.add_argument("--tension", metavar="T", nargs="+",
+                   help="tensions: numbers and/or start:stop:step ranges (N for an SI --base)")  # fmt: skip
+    g.add_argument("--length", metavar="RANGE",
+                   help="towline lengths: start:stop:step or a,b,c [ship lengths; m for an SI --base]")  # fmt: skip
     g.add_argument("--tc-range", metavar="A:B[:STEP]", default=None,
-                   help="the scanned TC grid (default 0.1:2.0:0.01, the thesis' Appendix L)")  # fmt: skip
-    g.add_argument("--xp1", type=float, default=None, help="leading-ship attachment aft of amidships (default 0.5)")
-    g.add_argument("--xp2", type=float, default=None, help="trailing-ship attachment forward of amidships (0.5)")
+                   help="the scanned TC grid (s for an SI --base; default 0.1:2.0:0.01 L/U, the thesis' Appendix L)")  # fmt: skip
+    g.add_argument("--xp1", type=float, default=None,
+                   help="leading-ship attachment aft of amidships (default 0.5 L; m for an SI --base)")  # fmt: skip
+    g.add_argument("--xp2", type=float, default=None,
+                   help="trailing-ship attachment forward of amidships (0.5 L; m for an SI --base)")  # fmt: skip
     g.add_argument(
         "--base", metavar="SCENARIO", default=None, help="base scenario file (default: SLICE tows Kaimalino)"
     )
@@ -80,6 +84,8 @@ def _scripted_spec(args: argparse.Namespace) -> RegionSpec:
     if ":" not in tc_text:
         raise ScenarioError("--tc-range", f"expected A:B or A:B:STEP, got {tc_text!r}")
     tc = parse_axis_text(tc_text, "--tc-range", default_step=0.01)
+    if args.tc_range is None and args.base is not None:  # the default grid is in L/U: in the base's units
+        tc = tc * _base_units(args.base).factor("time")
     data: dict[str, Any] = {
         "study": "region",
         "name": args.name,
@@ -102,6 +108,17 @@ def _scripted_spec(args: argparse.Namespace) -> RegionSpec:
             if head == key or head.startswith(key + "."):
                 raise ScenarioError(flag, exc.reason) from None
         raise
+
+
+def _base_units(path: str) -> Any:
+    """The units of the --base scenario (its errors are reported where the spec is read)."""
+    from towfmu.physics.units import NONDIMENSIONAL_UNITS
+    from towfmu.scenario import load_scenario
+
+    try:
+        return load_scenario(path).user_units
+    except ScenarioError:
+        return NONDIMENSIONAL_UNITS
 
 
 def main(argv: Optional[Sequence[str]] = None) -> int:
