@@ -17,7 +17,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from towfmu.names import GAIN_NAMES, SIGNAL_NAMES
-from towfmu.physics.units import KNOT, SIGNAL_UNITS
+from towfmu.physics.units import SIGNAL_UNITS
 
 if TYPE_CHECKING:
     from towfmu.scenario import Scenario
@@ -330,76 +330,25 @@ def summarize(
 
 
 def _si_gains(scenario: Scenario, gains: tuple[float, float, float, float] | None):
-    """The gains as given (nondimensional), or in SI for an SI scenario."""
+    """The gains as given (nondimensional), or in SI for an SI scenario (the kinds' table)."""
     if gains is None or not scenario.is_si:
         return gains
-    from towfmu.physics.units import GAIN_UNITS
+    from towfmu.physics.units import GAIN_KINDS
 
-    k = tuple(scenario.scale.to_si(float(g), GAIN_UNITS[n]) for g, n in zip(gains, GAIN_UNITS, strict=True))
+    u = scenario.user_units
+    k = tuple(u.to_user(float(g), GAIN_KINDS[n]) for g, n in zip(gains, GAIN_NAMES, strict=True))
     return (k[0], k[1], k[2], k[3])
 
 
 def _tow_text(scenario: Scenario) -> str:
-    """An SI scenario's tow in words: ships [m], speed [knots], tension [kN], towline [m]."""
-    sc, tow = scenario.scale, scenario.towline
-    L1, L2 = scenario.ship_lengths
-    return (
-        f"{scenario.leading.name} ({L1:g} m) towing {scenario.trailing.name} ({L2:g} m) at "
-        f"{sc.speed / KNOT:.3g} knots ({sc.speed:.4g} m/s); tension {sc.to_si(tow.tension, 'N') / 1000:.4g} kN, "
-        f"towline {sc.to_si(tow.length, 'm'):.4g} m"
-    )
+    """An SI scenario's tow in words (:func:`towfmu.presentation.run.tow_text`)."""
+    from towfmu.presentation.run import tow_text
 
-
-_TREND_TEXT = {
-    "decays": "decays (the offsets' envelope shrinks: stable)",
-    "grows": "grows (the offsets' envelope widens: unstable)",
-    "steady": "steady (the offsets' envelope neither shrinks nor widens by 10%)",
-    "too short": "too short a run to tell",
-}
-
-
-def _periods_note(s: Summary) -> str:
-    if s.mode_period is None or not s.mode_period > 0.0:
-        return ""
-    n = s.t_end / s.mode_period
-    need = "" if s.trend != "too short" else ", needs 4"
-    unit = " s" if s.si else ""
-    return f" ({n:.3g} periods of the least-damped mode, period {s.mode_period:.4g}{unit}{need})"
+    return tow_text(scenario)
 
 
 def format_summary(summary: Summary) -> str:
-    """The summary as a few lines of text for the terminal."""
-    s = summary
-    t = " s" if s.si else ""
-    offset = "m" if s.si else "ship lengths"
-    lines = [f"scenario     {s.name}"]
-    if s.tow:
-        lines.append(f"tow          {s.tow}")
-    lines.append(f"master       {s.algorithm}, step {s.step_size:g}{t}, to t = {s.stop_time:g}{t}")
-    if s.gains is not None:
-        lines.append(
-            "gains        "
-            + ", ".join(
-                f"{n} = {k:.6g}{u}"
-                for n, k, u in zip(
-                    GAIN_NAMES,
-                    s.gains,
-                    (" rad/rad", " rad.s/m", " s", " rad/m") if s.si else ("", "", "", ""),
-                    strict=True,
-                )
-            )
-        )
-    if s.completed:
-        lines.append(f"run          completed to t = {s.t_end:g}{t}")
-    else:
-        lines.append(f"run          STOPPED EARLY at t = {s.t_end:g}{t}: {s.message}")
-    sat = f" (saturated at the {s.rudder_limit_deg:.3g} deg limit)" if s.rudder_saturated else ""
-    lines += [
-        f"|y1|         final {s.final_y1:.4g}, peak {s.peak_y1:.4g} {offset}",
-        f"|y2|         final {s.final_y2:.4g}, peak {s.peak_y2:.4g} {offset}",
-        f"|delta|      peak {s.peak_delta_deg:.4g} deg{sat}",
-        f"|gamma|      peak {s.peak_gamma_deg:.4g} deg",
-        f"motion       {_TREND_TEXT.get(s.trend, s.trend)}" + _periods_note(s),
-        f"wall time    {s.wall_time:.3g} s",
-    ]
-    return "\n".join(lines)
+    """The summary as a few lines of text for the terminal (:func:`towfmu.presentation.run.summary_text`)."""
+    from towfmu.presentation.run import summary_text
+
+    return summary_text(summary)
