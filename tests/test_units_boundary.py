@@ -779,3 +779,61 @@ def test_design_gains_hold_when_pasted_into_the_si_scenario(tmp_path, fmu_dir, m
     y = np.abs(np.asarray(ts["y2_m"]))
     n = y.size
     assert y[-n // 4 :].max() < 0.1 * y.max()  # the towed ship's swing has died down to a tenth
+
+
+# --------------------------------------------------------------------------- what the issue saw
+
+
+def test_speed_sensitivity_is_the_tows_speed_in_si() -> None:
+    """dD/dU of an SI scenario (1/s per m/s) is the difference of its degree [1/s] re-read at other
+    speeds with the same tension [N], lengths [m], TC [s] and coefficients (an independent reference)."""
+    from towfmu.linear.stability import analytic_jacobian
+    from towfmu.scenario import load_scenario, parse_scenario
+    from towfmu.studies.sensitivity import sensitivities
+
+    for name in ("mariner_tow", "tug_barge"):
+        sc = load_scenario(name)
+        row = {r["parameter"]: r for r in sensitivities(sc).to_json_dict()["ranked"]}["speed"]
+        U = sc.scale.speed
+        assert row["value"] == pytest.approx(U, rel=1e-15) and row["unit"] == "m/s"
+
+        def degree(speed: float, sc=sc) -> float:
+            d = json.loads(json.dumps(sc.source))
+            d.pop("speed_knots", None)
+            d["speed"] = speed
+            s = parse_scenario(d)
+            return float(np.linalg.eigvals(analytic_jacobian(s)).real.max()) * speed / s.scale.length
+
+        h = 1e-3 * U
+        fd = (degree(U - 2 * h) - 8 * degree(U - h) + 8 * degree(U + h) - degree(U + 2 * h)) / (12 * h)
+        assert row["d_degree_d_parameter"] == pytest.approx(fd, rel=1e-6), name
+
+
+def test_mariner_in_si_reads_in_si(tmp_path) -> None:
+    """The issue's run: no lengths in L nor periods in T; margins scanned over the ship's length in m;
+    the Hopf point found in seconds; linear.json's margins with SI units; the summary's periods."""
+    import contextlib
+    import io
+
+    from towfmu.cli.main import main
+    from towfmu.nonlinear.margins import compute_margins
+    from towfmu.scenario import load_scenario
+    from towfmu.scenario.schema import nondimensional_twin
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        assert main(["run", "mariner_tow", "--stop-time", "600", "--linearize", "analytic", "--no-plots", "--quiet",
+                     "--out", str(tmp_path)]) == 0  # fmt: skip
+    text = buf.getvalue()
+    assert not re.search(r"\b(l|xp1|xp2) = [-+0-9.e]+ L\b", text) and not re.search(r"period [-+0-9.e]+ T\b", text)
+    assert "xp1 = 80.47 m: below 42.83049619 m" in text and "none in [80.47, 160.9] m" in text
+    assert "nearest Hopf point TC = 46.8175 s (subcritical" in text
+    assert "(0.568 periods of the least-damped mode, period 1056 s, needs 4)" in text
+    lin = json.loads((tmp_path / "linear.json").read_text())
+    units = {k: p["unit"] for k, p in lin["margins"]["parameters"].items()}
+    assert units == {"tc": "s", "tension": "N", "length": "m", "xp1": "m", "xp2": "m"}
+    assert lin["margins"]["parameters"]["xp2"]["range"] == [0.0, pytest.approx(160.93, rel=1e-12)]
+    sc = load_scenario("mariner_tow")
+    nd = compute_margins(nondimensional_twin(sc))  # the same margins on the nondimensional twin
+    assert lin["margins"]["hopf"]["tc"] == pytest.approx(nd.hopf.tc * sc.scale.time, rel=1e-9)
+    assert lin["margins"]["least_damped_mode"]["period"] == pytest.approx(nd.mode.period * sc.scale.time, rel=1e-12)
