@@ -49,37 +49,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def summary(result) -> str:  # noqa: ANN001 - a DesignResult
-    """Three lines: the design, pole placement, the best single pole placement."""
+    """Three lines: the design, pole placement, the best single pole placement (in the base's units)."""
+    from towfmu.presentation.studies import design_text
     from towfmu.studies.design_output import design_json
 
-    d = design_json(result)
-    units = d.get("units")
-
-    def gains(block: dict) -> str:
-        u = units["gains"] if units else {}
-        return ", ".join(f"{k} = {v:.6g}" + (f" {u[k]}" if u and u[k] != "1" else "") for k, v in block.items())
-
-    def worst(r: dict) -> str:
-        if units:
-            return f"{r['worst_degree_of_stability_per_second']:+.6g} 1/s"
-        return f"{r['worst_degree_of_stability']:+.6f}"
-
-    def at(point: dict) -> str:
-        u = units["envelope"] if units else {}
-        return ", ".join(f"{k} = {v:g}" + (f" {u[k]}" if k in u else "") for k, v in point.items())
-
-    tc_unit = " s" if units else ""
-    verdict = "stable everywhere" if d["stable_everywhere"] else "NOT stable everywhere"
-    lines = [f"design: {gains(d['controller']['gains'])}", f"  worst degree of stability {worst(d)} ({verdict}) at "
-             + at(d["worst_at"])
-             + f"; effort {d['effort']:.4f} rad (limit {d['effort_limit']:.4f}, {d['effort_limit_from']})"]  # fmt: skip
-    for key, label in (("pole_placement", "pole placement"), ("best_pole_placement", "best pole placement")):
-        r = d[key]
-        if r is not None:
-            lines.append(f"{label} TC = {r['time_constant']:.6g}{tc_unit}: worst {worst(r)}, "
-                         f"effort {r['effort']:.4f} rad")  # fmt: skip
-    lines.append(f"{d['plants']} plants, {result.seconds:.1f} s")
-    return "\n".join(lines)
+    return design_text(design_json(result), result.seconds)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -132,34 +132,10 @@ def region_summary(result: RegionResult) -> dict[str, Any]:
 
 
 def describe_region(result: RegionResult) -> str:
-    """A few lines for the terminal."""
-    s = result.spec
-    units = s.base.user_units
-    counts = {st: int(np.sum(result.status == st)) for st in ("stable throughout", "unstable throughout")}
-    fam = ", ".join(f"{a.name} in {np.array2string(a.values * units.parameter_factor(a.name), separator=', ')}"
-                    + _unit(units, a.name) for a in s.family)  # fmt: skip
-    fy = units.parameter_factor(result.y_name)
-    lines = [
-        f"region {s.name}: {result.y_name} crossings over {s.x.name} ({len(s.x)} values)"
-        + (f" for {fam}" if fam else "")
-        + f"; {result.method}, root {result.root}, {result.elapsed:.2f} s on {result.executor}",
-        f"  {len(result.outer_values)} points, {result.value.size} crossings; {counts['stable throughout']} stable "
-        f"throughout, {counts['unstable throughout']} unstable throughout the {result.y_name} range "
-        f"[{result.y[0] * fy:g}, {result.y[-1] * fy:g}]{_unit(units, result.y_name)}",
-    ]
-    diff = result.classical_differs()
-    if diff:
-        lines.append(
-            f"  classical criteria (trailing ship alone) say stable where the coupled pair is unstable at "
-            f"{diff['classical_misses']} of {diff['points']} grid points; unstable where it is stable at "
-            f"{diff['classical_pessimistic']}"
-        )
-    return "\n".join(lines)
+    """A few lines for the terminal (:func:`towfmu.presentation.studies.region_text`)."""
+    from towfmu.presentation.studies import region_text
 
-
-def _unit(units: Any, name: str) -> str:
-    """`` m``: the unit of a parameter after its value in text (none in the thesis' form)."""
-    return f" {units.parameter_unit(name)}" if units.si else ""
+    return region_text(result)
 
 
 def _nan_or(fn: Any, d: Any) -> float | None:
@@ -218,21 +194,7 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
 
 
 def describe_sweep(result: SweepResult) -> str:
-    """A few lines for the terminal: per curve, the range of the degree and its zero crossings."""
-    s = result.spec
-    units = s.base.user_units
-    fx, fr = units.parameter_factor(s.vary.name), units.factor("rate")
-    deg = f" {units.unit('rate')}" if units.si else ""
-    lines = [f"sweep {s.name}: degree of stability against {s.vary.name} ({len(s.vary)} values, "
-             f"{len(result.combinations)} curve(s)); {result.method}, {result.elapsed:.2f} s on {result.executor}"]  # fmt: skip
-    for combo, zc, d in zip(result.combinations, result.zero_crossings(), result.degree, strict=False):
-        label = (
-            ", ".join(f"{k} = {v * units.parameter_factor(k):g}{_unit(units, k)}" for k, v in combo.items()) or "base"
-        )
-        cross = "; ".join(
-            f"{c['direction']} at {s.vary.name} = {c['value'] * fx:.5g}{_unit(units, s.vary.name)}" for c in zc
-        ) or (  # fmt: skip
-            "stable throughout" if np.all(d < 0) else "unstable throughout" if np.all(d > 0) else "no sign change"
-        )
-        lines.append(f"  {label}: degree in [{d.min() * fr:.4g}, {d.max() * fr:.4g}]{deg}; {cross}")
-    return "\n".join(lines)
+    """A few lines for the terminal (:func:`towfmu.presentation.studies.sweep_text`)."""
+    from towfmu.presentation.studies import sweep_text
+
+    return sweep_text(result)
