@@ -4,8 +4,10 @@ Every function that takes a scenario accepts a :class:`~towfmu.scenario.Scenario
 JSON file, or a dict in the scenario format; keyword ``overrides`` change single entries (see
 :func:`load_scenario`). Units are the scenario's: nondimensional (lengths in ship lengths L, time in
 T = L/U, angles in radians) for the thesis' scenarios; SI for an SI scenario (``"units": "SI"``, its
-time series in SI, its linearisation nondimensional with the per-second values added; see
-docs/real-units.md). State order of every 8x8 matrix:
+time series in SI; its Jacobian and eigenvalues nondimensional with the per-second values added, its
+margins, sensitivities and studies' files in SI; see docs/real-units.md). The result objects hold the
+model's nondimensional numbers; their ``format``/``to_json_dict`` present them in the scenario's
+units (``scenario.user_units``). State order of every 8x8 matrix:
 :data:`towfmu.names.STATE_ORDER` = (v2, r2, v1, r1, y2, y1, psi2, psi1).
 
 Example::
