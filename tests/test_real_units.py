@@ -75,7 +75,7 @@ def eigenvalues_per_second(scenario) -> np.ndarray:
 
 
 def test_clarke_command_json() -> None:
-    cmd = [sys.executable, "-m", "towfmu.ship", "clarke", "--length", "60", "--beam", "12", "--draught", "3.5",
+    cmd = [sys.executable, "-m", "towfmu", "ship", "clarke", "--length", "60", "--beam", "12", "--draught", "3.5",
            "--block-coefficient", "0.6", "--gyration-radius", "15", "--json"]  # fmt: skip
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT, check=True)
     got = json.loads(out.stdout)
@@ -106,7 +106,7 @@ def test_clarke_in_the_api() -> None:
 
 
 def test_clarke_warns_outside_range_without_refusing() -> None:
-    cmd = [sys.executable, "-m", "towfmu.ship", "clarke", "--length", "60", "--beam", "12", "--draught", "1",
+    cmd = [sys.executable, "-m", "towfmu", "ship", "clarke", "--length", "60", "--beam", "12", "--draught", "1",
            "--block-coefficient", "0.6"]  # fmt: skip
     out = subprocess.run(cmd, capture_output=True, text=True, cwd=ROOT)
     assert out.returncode == 0 and "warning: B/T = 12" in out.stderr and "Yv" in out.stdout
@@ -154,7 +154,9 @@ def test_issue_example_parses_into_the_nondimensional_model() -> None:
 def test_speed_knots_degrees_defaults_and_turning_test() -> None:
     d = si(speed_knots=6.0)
     del d["speed"], d["water_density"], d["simulation"]
-    d["ships"]["leading"]["rudder"] = {"turning_radius": 180.0, "rudder_angle_deg": 15}
+    # a directionally stable hull (the Clarke estimate of the 60 m ship is unstable: refused, tests/test_rudder.py)
+    d["ships"]["leading"] = {"length": 60, "coefficients": {"base": "SLICE"},
+                             "rudder": {"turning_radius": 180.0, "rudder_angle_deg": 15}}  # fmt: skip
     d["initial"] = {"psi1_deg": 2.0, "r2_deg_s": 0.1}
     d["towline"] = {"tension": 20000, "length": 80}
     sc = parse_scenario(d)

@@ -184,6 +184,10 @@ FIELD_KINDS: dict[str, list[tuple[str, str]]] = {
         (r"^sensitivities\.ranked\.([\w.]+)\.(d_degree_d_parameter|d_eigenvalue_d_parameter\[\d\])$", "rate/param:1"),
         (r"^sensitivities\.ranked\.[\w.]+\.elasticity$", "model"),
         (r"^extraction\.", "skip"),
+        # The sanity checks of an SI tow (Froude number, tension against the towed ship's resistance):
+        # they judge the real ship at its real speed, which (b) and (c) do not share (dynamically
+        # similar tows of different size and speed); the nondimensional form has none.
+        (r"^warnings\[\d+\]\.", "skip"),
     ],
     "sweep.json": [
         (r"^curves\[\d+\]\.series\.(\w+)$", "param:1"),
@@ -235,6 +239,7 @@ FIELD_KINDS: dict[str, list[tuple[str, str]]] = {
     "uncertainty.json": [
         (r"^nominal_degree_of_stability$", "rate"),
         (r"^(probability_of_instability|wilson_95\[\d\]|clopper_pearson_95\[\d\])$", "model"),
+        (r"^(valid_samples|failed_samples\.count|failed_samples\.reasons\.\w+|critical_tc\.failed_samples)$", "model"),
         (r"^degree_of_stability\.(mean|std|min|max|median|p\d+|histogram\.edges\[\d+\])$", "rate"),
         (r"^degree_of_stability\.histogram\.(counts\[\d+\]|below|above)$", "model"),
         (r"^critical_tc\.(nominal_tc|mean|std|min|max|median|p\d+|histogram\.edges\[\d+\])$", "time"),

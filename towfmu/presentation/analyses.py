@@ -456,6 +456,7 @@ def stability_json(report: Any, units: Units = NONDIMENSIONAL_UNITS) -> dict[str
             "warnings": list(x.warnings),
             "wall_time_s": x.wall_time,
         }
+    out["warnings"] = [w.to_json_dict() for w in getattr(report, "warnings", ())]
     if report.margins is not None:
         out["margins"] = margins_json(report.margins, units)
     if report.sensitivities is not None:

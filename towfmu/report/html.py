@@ -17,6 +17,7 @@ from towfmu.physics.units import GAIN_KINDS, NONDIMENSIONAL_UNITS, Units
 from towfmu.presentation import number, units_description
 from towfmu.presentation.analyses import classical_text, format_change, hopf_text, mode_text
 from towfmu.report import figures
+from towfmu.report.trust import clarke_sentence
 
 __all__ = ["render_report", "write_report"]
 
@@ -99,8 +100,10 @@ def _eigen_rows(analysis: Any, units: Units) -> list[dict[str, str]]:
 
 def _uncertainty_context(unc: Any) -> dict[str, Any]:
     lo, hi = unc.wilson
-    headline = (f"Probability of instability {unc.probability:.4g} ({unc.unstable} of {unc.degree.size} samples; "
+    headline = (f"Probability of instability {unc.probability:.4g} ({unc.unstable} of {unc.valid} valid samples; "
                 f"95 % Wilson interval [{lo:.4g}, {hi:.4g}])")  # fmt: skip
+    if unc.failed:
+        headline += f". Left out of the statistics: {unc.failure_sentence()}"
     figs = [{"src": figures.degree_histogram(unc), "caption": "Degree of stability of the samples"}]
     tc = figures.tc_histogram(unc)
     if tc:
@@ -129,6 +132,7 @@ def render_report(
     result: Any = None,
     run_text: str = "",
     uncertainty: Any = None,
+    clarke: Any = None,
 ) -> str:
     """The HTML text of the report.
 
@@ -136,7 +140,9 @@ def render_report(
     :class:`~towfmu.linear.stability.StabilityReport` (its margins and sensitivities are used when
     ``margins``/``sens`` are not given); margins / sens: computed from the closed form if still
     missing; result: a simulation result (time series plot); run_text: the run's summary lines;
-    uncertainty: an :class:`~towfmu.studies.uncertainty.UncertaintyResult`.
+    uncertainty: an :class:`~towfmu.studies.uncertainty.UncertaintyResult`; clarke: the probability of
+    instability under Clarke's scatter (:func:`towfmu.studies.clarke_trust.clarke_probability`,
+    computed here if not given; None for a scenario without a ship from Clarke).
     """
     from jinja2 import Environment, PackageLoader, select_autoescape
 
@@ -161,6 +167,10 @@ def render_report(
 
         analysis = eigen_analysis(analytic_jacobian(scenario))
     units = scenario.user_units
+    if clarke is None:
+        from towfmu.studies.clarke_trust import clarke_probability
+
+        clarke = clarke_probability(scenario)
     figs = []
     if result is not None and len(getattr(result, "time", [])) > 1:
         figs.append({"src": figures.timeseries_figure(result, scenario.name, units), "caption": "Time run"})
@@ -182,6 +192,7 @@ def render_report(
         "mode": mode_text(margins.mode, margins.units),
         "hopf": hopf_text(margins.hopf, margins.units) if margins.hopf is not None else "",
         "margin_notes": margins.notes,
+        "warnings": [str(w) for w in scenario.warnings],
         "classical": classical_text(stability.classical, units) if stability is not None else "",
         "method": stability.method if stability is not None else "closed form",
         "eigenvalues": _eigen_rows(analysis, units),
@@ -199,6 +210,7 @@ def render_report(
         "figures": figs,
         "run_lines": run_text,
         "uncertainty": _uncertainty_context(uncertainty) if uncertainty is not None else None,
+        "clarke": clarke_sentence(clarke) if clarke is not None else "",
     }
     return env.get_template("report.html.j2").render(**ctx)
 

@@ -44,10 +44,25 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from towfmu.errors import ScenarioError
-from towfmu.physics.clarke import Particulars, clarke_coefficients, range_warnings
+from towfmu.names import GAIN_NAMES, STATE_NAMES
+from towfmu.physics.clarke import Particulars, clarke_coefficients
+from towfmu.physics.resistance import resistance_from_particulars, resistance_from_prime_mass
 from towfmu.physics.ships import HULL_COEFFICIENT_NAMES, RUDDER_COEFFICIENT_NAMES, ShipData
-from towfmu.physics.units import GAIN_UNITS, KNOT, SEA_WATER_DENSITY, STATE_UNITS, Scale, rescale_coefficients
-from towfmu.scenario.validation import check_object, join, number, type_name
+from towfmu.physics.units import (
+    GAIN_KINDS,
+    GAIN_UNITS,
+    KNOT,
+    SEA_WATER_DENSITY,
+    STATE_KINDS,
+    STATE_UNITS,
+    Scale,
+    rescale_coefficients,
+)
+from towfmu.scenario import sections
+from towfmu.scenario.quantities import quantity
+from towfmu.scenario.sanity import ScenarioWarning, clarke_warnings, froude_warnings, tension_warning
+from towfmu.scenario.validation import PLAIN_TEXT, check_object, join, type_name
+from towfmu.scenario.validation import number as _plain_number
 
 if TYPE_CHECKING:  # pragma: no cover
     from towfmu.scenario.schema import Scenario
@@ -58,18 +73,31 @@ TOP_KEYS = (
 )  # fmt: skip
 _SHIP_KEYS = ("name", "particulars", "length", "coefficient_length", "coefficients", "rudder")
 _PARTICULARS = ("length", "beam", "draught", "block_coefficient", "gyration_radius")
-_RUDDER_KEYS = ("Ydelta", "Ndelta", "turning_radius", "rudder_angle", "rudder_angle_deg", "ndelta_over_ydelta")
+_TURNING_KEYS = ("turning_radius", "rudder_angle", "rudder_angle_deg", "ndelta_over_ydelta")
+#: The rudder's particulars (MMG standard method, :mod:`towfmu.control.mmg_rudder`) and their kinds.
+_MMG_KEYS = {"area": "area", "span": "length", "aspect_ratio": None, "x_R": "length", "a_H": None,
+             "x_H": "length", "inflow_speed_ratio": None}  # fmt: skip
+_RUDDER_KEYS = ("Ydelta", "Ndelta", *_TURNING_KEYS, *_MMG_KEYS)
 #: Default step and stop time, in units of L/U (the nondimensional scenarios' defaults).
 DEFAULT_STEP = 0.01
 DEFAULT_STOP = 200.0
 
 
-def _positive(obj: Mapping[str, Any], key: str, path: str, default: float | None = None) -> float:
+def _number(value: Any, path: str) -> float:
+    """A field of an SI scenario that takes a plain number (a prime coefficient, a ratio, degrees)."""
+    return _plain_number(value, path, PLAIN_TEXT)
+
+
+def _positive(
+    obj: Mapping[str, Any], key: str, path: str, default: float | None = None, kind: str | None = None
+) -> float:
+    """obj[key] > 0 (or ``default``): a value of ``kind`` (a number in its SI unit or a string with a
+    unit, :func:`towfmu.scenario.quantities.quantity`), or a plain number when ``kind`` is None."""
     if key not in obj:
         if default is None:
             raise ScenarioError(join(path, key), "missing")
         return default
-    x = number(obj[key], join(path, key))
+    x = _number(obj[key], join(path, key)) if kind is None else quantity(obj[key], kind, join(path, key))
     if not x > 0.0:
         raise ScenarioError(join(path, key), f"must be > 0, got {x:g}")
     return x
@@ -86,14 +114,14 @@ def _scale(obj: Mapping[str, Any], length: float) -> Scale:
     which = _one_of(obj, "", ("speed", "speed_knots"))
     if which is None:
         raise ScenarioError("speed", "missing (the towing speed in m/s, or speed_knots)")
-    speed = _positive(obj, which, "")
+    speed = _positive(obj, which, "", kind="speed" if which == "speed" else None)
     if which == "speed_knots":
         speed *= KNOT
-    rho = _positive(obj, "water_density", "", SEA_WATER_DENSITY)
+    rho = _positive(obj, "water_density", "", SEA_WATER_DENSITY, kind="density")
     return Scale(length, speed, rho)
 
 
-def _ship(value: Any, path: str, role: str, notes: list[str]) -> tuple[ShipData, float, float, dict]:
+def _ship(value: Any, path: str, role: str, notes: list[ScenarioWarning]) -> tuple[ShipData, float, float, dict]:
     """(ship on its coefficient length, its length [m], that coefficient length [m], normalised source entry)."""
     obj = check_object(value, path, _SHIP_KEYS)
     name = obj.get("name", role)
@@ -110,59 +138,74 @@ def _ship(value: Any, path: str, role: str, notes: list[str]) -> tuple[ShipData,
                 raise ScenarioError(join(path, key), "not with particulars (the length is particulars.length)")
         ppath = join(path, "particulars")
         pobj = check_object(obj["particulars"], ppath, _PARTICULARS)
-        vals = {k: _positive(pobj, k, ppath) for k in _PARTICULARS if k != "gyration_radius"}
-        vals["gyration_radius"] = _positive(pobj, "gyration_radius", ppath, 0.25 * vals["length"])
+        vals = {
+            k: _positive(pobj, k, ppath, kind=None if k == "block_coefficient" else "length")
+            for k in _PARTICULARS
+            if k != "gyration_radius"
+        }
+        vals["gyration_radius"] = _positive(pobj, "gyration_radius", ppath, 0.25 * vals["length"], "length")
         part = Particulars(**vals)
         if part.block_coefficient > 1.0:
             raise ScenarioError(join(ppath, "block_coefficient"), f"must be <= 1, got {part.block_coefficient:g}")
-        notes.extend(f"{path}: {w}" for w in range_warnings(part))
+        notes.extend(clarke_warnings(path, part))
         coeffs: dict[str, float] = dict(clarke_coefficients(part))
         length = coefficient_length = part.length
         entry: dict[str, Any] = {"name": name, "particulars": dataclasses.asdict(part)}
     else:
-        length = _positive(obj, "length", path)
-        coefficient_length = _positive(obj, "coefficient_length", path, length)
-        from towfmu.scenario.schema import _parse_ship  # the nondimensional reader of coefficients
-
+        length = _positive(obj, "length", path, kind="length")
+        coefficient_length = _positive(obj, "coefficient_length", path, length, "length")
         cpath = join(path, "coefficients")
         raw = obj["coefficients"]
         if isinstance(raw, Mapping):
+            for key, v in raw.items():
+                if isinstance(v, str) and key not in ("name", "base"):
+                    _number(v, join(cpath, key))  # prime: plain numbers
             for key in RUDDER_COEFFICIENT_NAMES:
                 if key in raw:
                     raise ScenarioError(join(cpath, key), f"give the rudder in {join(path, 'rudder')}")
-        base_ship = _parse_ship(raw, cpath, "trailing")
+        base_ship = sections.parse_ship(raw, cpath, "trailing")  # the nondimensional reader of coefficients
         coeffs = {k: getattr(base_ship, k) for k in HULL_COEFFICIENT_NAMES}
         entry = {"name": name, "length": length, "coefficient_length": coefficient_length, "coefficients": dict(coeffs)}
     rudder: dict[str, float] = {}
     if "rudder" in obj:
         if role != "leading":
             raise ScenarioError(join(path, "rudder"), "the trailing ship has no rudder in the model")
-        rudder, entry["rudder"] = _rudder(obj["rudder"], join(path, "rudder"), coeffs, coefficient_length)
+        rudder, entry["rudder"] = _rudder(obj["rudder"], join(path, "rudder"), coeffs, coefficient_length, length)
     elif role == "leading":
         raise ScenarioError(join(path, "rudder"), "missing (the leading ship carries the rudder)")
     ship = ShipData(**coeffs, **rudder, name=name)
     return ship, length, coefficient_length, entry
 
 
-def _rudder(value: Any, path: str, coeffs: Mapping[str, float], coefficient_length: float) -> tuple[dict, dict]:
+def _rudder(
+    value: Any, path: str, coeffs: Mapping[str, float], coefficient_length: float, length: float
+) -> tuple[dict, dict]:
+    """The leading ship's rudder: Ydelta/Ndelta, a turning test, or the rudder's particulars."""
     obj = check_object(value, path, _RUDDER_KEYS)
+    ways = [
+        (w, [k for k in keys if k in obj])
+        for w, keys in (("Ydelta and Ndelta", RUDDER_COEFFICIENT_NAMES), ("a turning test", _TURNING_KEYS),
+                        ("the rudder's particulars", tuple(_MMG_KEYS)))
+        if any(k in obj for k in keys)
+    ]  # fmt: skip
+    if len(ways) > 1:
+        raise ScenarioError(join(path, ways[1][1][0]), f"give {ways[0][0]}, or {ways[1][0]}, not both")
+    if any(k in obj for k in _MMG_KEYS):
+        return _rudder_from_particulars(obj, path, coefficient_length, length)
     if "Ydelta" in obj or "Ndelta" in obj:
-        for key in ("turning_radius", "rudder_angle", "rudder_angle_deg", "ndelta_over_ydelta"):
-            if key in obj:
-                raise ScenarioError(join(path, key), "give Ydelta and Ndelta, or a turning test, not both")
-        out = {k: number(obj[k], join(path, k)) if k in obj else None for k in RUDDER_COEFFICIENT_NAMES}
+        out = {k: _number(obj[k], join(path, k)) if k in obj else None for k in RUDDER_COEFFICIENT_NAMES}
         for k, v in out.items():
             if v is None:
                 raise ScenarioError(join(path, k), "missing (Ydelta and Ndelta go together)")
         return dict(out), dict(out)
-    radius = _positive(obj, "turning_radius", path)
+    radius = _positive(obj, "turning_radius", path, kind="length")
     which = _one_of(obj, path, ("rudder_angle", "rudder_angle_deg"))
     if which is None:
         raise ScenarioError(join(path, "rudder_angle_deg"), "missing (the rudder angle of the turning test)")
-    angle = _positive(obj, which, path)
+    angle = _positive(obj, which, path, kind="angle" if which == "rudder_angle" else None)
     if which == "rudder_angle_deg":
         angle = math.radians(angle)
-    ratio = number(obj.get("ndelta_over_ydelta", -0.5), join(path, "ndelta_over_ydelta"))
+    ratio = _number(obj.get("ndelta_over_ydelta", -0.5), join(path, "ndelta_over_ydelta"))
     from towfmu.control.rudder import rudder_coefficients_from_turning  # Appendix F, one place
 
     try:
@@ -174,18 +217,50 @@ def _rudder(value: Any, path: str, coeffs: Mapping[str, float], coefficient_leng
     return {"Ydelta": yd, "Ndelta": nd}, entry
 
 
-def _angle_or_deg(obj: Mapping[str, Any], key: str, path: str, deg_key: str) -> float:
+def _rudder_from_particulars(
+    obj: Mapping[str, Any], path: str, coefficient_length: float, length: float
+) -> tuple[dict, dict]:
+    """Ydelta, Ndelta on ``coefficient_length`` from area, span or aspect ratio, x_R, a_H, x_H [m]."""
+    from towfmu.control.mmg_rudder import RudderParticulars, rudder_coefficients_from_particulars
+
+    if "area" not in obj:
+        raise ScenarioError(join(path, "area"), "missing (the rudder's area, m2)")
+    _one_of(obj, path, ("span", "aspect_ratio"))
+    if "span" not in obj and "aspect_ratio" not in obj:
+        raise ScenarioError(join(path, "aspect_ratio"), "missing (the rudder's aspect ratio, or its span in m)")
+    vals: dict[str, float] = {}
+    for key, kind in _MMG_KEYS.items():
+        if key in obj:
+            if key in ("area", "span", "aspect_ratio", "inflow_speed_ratio"):
+                vals[key] = _positive(obj, key, path, kind=kind)
+            else:
+                vals[key] = (
+                    _number(obj[key], join(path, key)) if kind is None else quantity(obj[key], kind, join(path, key))
+                )
+    for key in ("x_R", "x_H"):
+        if key in vals and not -length <= vals[key] <= length:
+            raise ScenarioError(join(path, key), f"must be within the ship's length of amidships "
+                                f"([-{length:g}, {length:g}] m, aft negative), got {vals[key]:g}")  # fmt: skip
+    try:
+        rudder = RudderParticulars.with_defaults(length, **vals)
+        yd, nd = rudder_coefficients_from_particulars(rudder, coefficient_length)
+    except ValueError as exc:
+        raise ScenarioError(join(path, getattr(exc, "field", "area")), getattr(exc, "reason", str(exc))) from None
+    entry = dataclasses.asdict(rudder)
+    return {"Ydelta": yd, "Ndelta": nd}, entry
+
+
+def _angle_or_deg(obj: Mapping[str, Any], key: str, path: str, deg_key: str, kind: str) -> float:
     which = _one_of(obj, path, (key, deg_key))
     if which is None:
         return 0.0
-    x = number(obj[which], join(path, which))
+    x = _number(obj[which], join(path, which)) if which == deg_key else quantity(obj[which], kind, join(path, which))
     return math.radians(x) if which == deg_key else x
 
 
-def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
-    """The Scenario of an SI scenario object (already checked for top-level keys)."""
-    from towfmu.scenario import schema
-
+def parse_si(obj: Mapping[str, Any], name: str, description: str) -> dict[str, Any]:
+    """The fields (keyword arguments) of the :class:`~towfmu.scenario.schema.Scenario` of an SI
+    scenario object (already checked for top-level keys)."""
     units = obj.get("units")
     if units != "SI":
         raise ScenarioError("units", f'must be "SI" (or absent for the thesis\' nondimensional form), got {units!r}')
@@ -196,7 +271,7 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
     for key in ("leading", "trailing"):
         if key not in ships:
             raise ScenarioError(f"ships.{key}", "missing")
-    notes: list[str] = []
+    notes: list[ScenarioWarning] = []
     lead, L1, c1, lead_entry = _ship(ships["leading"], "ships.leading", "leading", notes)
     trail, L2, c2, trail_entry = _ship(ships["trailing"], "ships.trailing", "trailing", notes)
     scale = _scale(obj, L1)
@@ -205,23 +280,23 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
     trail_nd = ShipData(**rescale_coefficients(trail.coefficients(), c2, L1), name=trail.name)
     for role, ship in (("leading", lead_nd), ("trailing", trail_nd)):
         try:
-            schema._parse_ship(ship.coefficients() | {"name": ship.name}, f"ships.{role}", role)
+            sections.parse_ship(ship.coefficients() | {"name": ship.name}, f"ships.{role}", role)
         except ScenarioError as exc:
             raise ScenarioError(f"ships.{role}", exc.reason) from None
 
     tpath = "towline"
     tobj = check_object(obj["towline"], tpath, ("tension", "length", "attachment_leading", "attachment_trailing"))
-    tension = _positive(tobj, "tension", tpath)
-    length = _positive(tobj, "length", tpath)
+    tension = _positive(tobj, "tension", tpath, kind="force")
+    length = _positive(tobj, "length", tpath, kind="length")
     attach = {}
     for key, own in (("attachment_leading", L1), ("attachment_trailing", L2)):
-        x = number(tobj[key], join(tpath, key)) if key in tobj else 0.5 * own
+        x = quantity(tobj[key], "length", join(tpath, key)) if key in tobj else 0.5 * own
         if not 0.0 <= x <= own:
             raise ScenarioError(
                 join(tpath, key), f"must be in [0, {own:g}] m from amidships (the ship's length), got {x:g}"
             )
         attach[key] = x
-    towline = schema.Towline(
+    towline = sections.Towline(
         scale.from_si(tension, "N"),
         scale.from_si(length, "m"),
         scale.from_si(attach["attachment_leading"], "m"),
@@ -233,42 +308,42 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
     if ("time_constant" in cobj) == ("gains" in cobj):
         raise ScenarioError(cpath, "give exactly one of time_constant and gains")
     which = _one_of(cobj, cpath, ("rudder_limit", "rudder_limit_deg"))
-    limit = 0.4 if which is None else _positive(cobj, which, cpath)
+    limit = 0.4 if which is None else _positive(cobj, which, cpath, kind="angle" if which == "rudder_limit" else None)
     if which == "rudder_limit_deg":
         limit = math.radians(limit)
     ctl_entry: dict[str, Any] = {"rudder_limit": limit}
     if "time_constant" in cobj:
-        tc = _positive(cobj, "time_constant", cpath)
-        controller = schema.Controller(scale.from_si(tc, "s"), None, limit)
+        tc = _positive(cobj, "time_constant", cpath, kind="time")
+        controller = sections.Controller(scale.from_si(tc, "s"), None, limit)
         ctl_entry["time_constant"] = tc
     else:
         gpath = join(cpath, "gains")
-        gobj = check_object(cobj["gains"], gpath, schema.GAIN_NAMES)
+        gobj = check_object(cobj["gains"], gpath, GAIN_NAMES)
         si = {}
-        for k in schema.GAIN_NAMES:
+        for k in GAIN_NAMES:
             if k not in gobj:
                 raise ScenarioError(join(gpath, k), "missing")
-            si[k] = number(gobj[k], join(gpath, k))
-        k_nd = tuple(scale.from_si(si[k], GAIN_UNITS[k]) for k in schema.GAIN_NAMES)
-        controller = schema.Controller(None, k_nd, limit)  # type: ignore[arg-type]
+            si[k] = quantity(gobj[k], GAIN_KINDS[k], join(gpath, k))
+        k_nd = tuple(scale.from_si(si[k], GAIN_UNITS[k]) for k in GAIN_NAMES)
+        controller = sections.Controller(None, k_nd, limit)  # type: ignore[arg-type]
         ctl_entry["gains"] = si
 
     ipath = "initial"
-    keys = [*schema.STATE_NAMES, *(f"psi{i}_deg" for i in "12"), *(f"r{i}_deg_s" for i in "12")]
+    keys = [*STATE_NAMES, *(f"psi{i}_deg" for i in "12"), *(f"r{i}_deg_s" for i in "12")]
     iobj = check_object(obj.get("initial", {}), ipath, keys)
     initial_si: dict[str, float] = {}
-    for s in schema.STATE_NAMES:
+    for s in STATE_NAMES:
         if s.startswith("psi"):
-            initial_si[s] = _angle_or_deg(iobj, s, ipath, f"{s}_deg")
+            initial_si[s] = _angle_or_deg(iobj, s, ipath, f"{s}_deg", "angle")
         elif s.startswith("r"):
-            x = _angle_or_deg(iobj, s, ipath, f"{s}_deg_s")
-            initial_si[s] = x
+            initial_si[s] = _angle_or_deg(iobj, s, ipath, f"{s}_deg_s", "yaw_rate")
         else:
-            initial_si[s] = number(iobj[s], join(ipath, s)) if s in iobj else 0.0
+            kind = STATE_KINDS[s[:-1]]
+            initial_si[s] = quantity(iobj[s], kind, join(ipath, s)) if s in iobj else 0.0
     initial = {s: scale.from_si(v, STATE_UNITS[s[:-1]]) for s, v in initial_si.items()}
 
     simulation = _simulation(obj.get("simulation", {}), scale)
-    schema._check_towline_angle(initial, towline)
+    sections.check_towline_angle(initial, towline)
     source = {
         "name": name,
         "description": description,
@@ -281,18 +356,39 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> Scenario:
         "initial": initial_si,
         "simulation": dataclasses.asdict(simulation),
     }
-    return schema.Scenario(
+    return dict(
         name=name, description=description, leading=lead_nd, trailing=trail_nd, towline=towline,
         controller=controller, initial=initial, simulation=simulation, source=source,
-        scale=scale, units="SI", ship_lengths=(L1, L2), notes=tuple(notes),
+        scale=scale, units="SI", ship_lengths=(L1, L2),
+        warnings=tuple(notes + _sanity(obj, scale, tension, (lead_entry, L1), (trail_entry, L2, trail, c2))),
     )  # fmt: skip
+
+
+def _sanity(obj: Mapping[str, Any], scale: Scale, tension: float, lead: tuple, trail: tuple) -> list[ScenarioWarning]:
+    """The Froude numbers of both ships and the tension against the towed ship's resistance
+    (:mod:`towfmu.scenario.sanity`); lead: (entry, L1), trail: (entry, L2, ship, coefficient length)."""
+    lead_entry, L1 = lead
+    trail_entry, L2, trail_ship, c2 = trail
+    speed_field = "speed_knots" if "speed_knots" in obj else "speed"
+    ships = {"leading": (lead_entry["name"], L1), "trailing": (trail_entry["name"], L2)}
+    out = froude_warnings(speed_field, scale.speed, ships)
+    U, rho = scale.speed, scale.density
+    p = trail_entry.get("particulars")
+    if p is not None:
+        est = resistance_from_particulars(U, rho, p["length"], p["beam"], p["draught"], p["block_coefficient"])
+    else:
+        m_own = rescale_coefficients({"m": trail_ship.m}, c2, L2)["m"]
+        est = resistance_from_prime_mass(U, rho, L2, m_own)
+    return out + tension_warning(tension, U, trail_entry["name"], est)
 
 
 def _simulation(value: Any, scale: Scale):
     """The simulation block [s] with the defaults of :data:`DEFAULT_STEP` and :data:`DEFAULT_STOP` (in L/U)."""
-    from towfmu.scenario import schema
-
-    return schema.parse_simulation(value, default_step=scale.to_si(DEFAULT_STEP, "s"),
+    times = ("stop_time", "step_size", "output_interval")
+    if isinstance(value, Mapping) and any(isinstance(value.get(k), str) for k in times):
+        check_object(value, "simulation", (*times, "master"))  # unknown and repeated keys first
+        value = {k: quantity(v, "time", join("simulation", k)) if k in times else v for k, v in value.items()}
+    return sections.parse_simulation(value, default_step=scale.to_si(DEFAULT_STEP, "s"),
                                    default_stop=scale.to_si(DEFAULT_STOP, "s"))  # fmt: skip
 
 

@@ -65,6 +65,7 @@ __all__ = [
     "ModelSpec",
     "Parameter",
     "apply_to_scenario",
+    "model_values",
     "attachment_limit",
     "base_value",
     "closed_form_inputs",
@@ -199,6 +200,16 @@ def parameter(name: Any, field: str = "parameter") -> Parameter:
     close = _suggest(key, list(_GEOMETRY) + ["time_constant", "attachment_leading", "attachment_trailing"])
     hint = f"did you mean {close!r}? " if close else ""
     raise ScenarioError(field, f"unknown parameter {name!r}; {hint}{known_parameters_text()}")
+
+
+def model_values(base: Scenario, values: Mapping[str, ArrayLike]) -> dict[str, Any]:
+    """The boundary's conversion: values (canonical name -> array) given in the base scenario's units
+    (SI for an SI base, ship coefficients prime on their ship's own length) in the model's units.
+    The models and every analysis take the model's units; a reader of user values calls this."""
+    units = base.user_units
+    return {
+        name: np.asarray(v, dtype=float) / units.parameter_factor(parameter(name).name) for name, v in values.items()
+    }
 
 
 def attachment_limit(base: Scenario, name: str) -> float:

@@ -1,6 +1,6 @@
 """Study specs: JSON files that say what to sweep or which stability region to map, validated first.
 
-A **sweep** (``python -m towfmu.sweep``)::
+A **sweep** (``python -m towfmu sweep``)::
 
     {"study": "sweep", "name": "appendix_i", "description": "...",
      "base": "../stable.json",                       # or an embedded scenario-like object, or omitted
@@ -10,7 +10,7 @@ A **sweep** (``python -m towfmu.sweep``)::
      "method": "analytic",                           # or "cosim"
      "extraction": "derivatives"}                    # cosim only: or "step-map"
 
-A **region** (``python -m towfmu.region``)::
+A **region** (``python -m towfmu region``)::
 
     {"study": "region", "name": "appendix_l",
      "fixed": {"xp1": 0.5, "xp2": 0.5},
@@ -57,6 +57,7 @@ from towfmu.scenario.validation import check_object
 from towfmu.scenario.validation import number as _number
 from towfmu.scenario.validation import type_name as _type_name
 from towfmu.studies.parameters import EXTRACTIONS, METHODS, AnalyticModel, Parameter, attachment_limit, parameter
+from towfmu.studies.spec_quantities import read_quantities
 
 __all__ = [
     "base_scenario_dict",
@@ -465,13 +466,14 @@ def parse_spec(data: Any, origin: str = "<dict>", kind: Optional[str] = None,
     """
     if not isinstance(data, Mapping):
         raise ScenarioError("spec", f"expected an object, got {_type_name(data)}")
+    data = read_quantities(data, base_dir)  # "120 kN" with an SI base
     study = data.get("study", kind)
     if study is None:
         study = "region" if "y" in data else "sweep"
     if study not in ("sweep", "region"):
         raise ScenarioError("study", f"expected 'sweep' or 'region', got {study!r}")
     if kind is not None and study != kind:
-        raise ScenarioError("study", f"this is a {study} spec; run it with python -m towfmu.{study}")
+        raise ScenarioError("study", f"this is a {study} spec; run it with towfmu {study}")
     obj = _check_object(data, "", _SWEEP_KEYS if study == "sweep" else _REGION_KEYS)
 
     if "name" in obj:
