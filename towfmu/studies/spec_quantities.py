@@ -5,8 +5,9 @@ A dimensional value of a sweep, region or design spec may be written ``"120 kN"`
 into the plain SI number it stands for (the unit of the parameter's kind,
 :data:`towfmu.physics.units.PARAMETER_KINDS`) before the spec's reader sees it, so a string and the
 plain number give the same study. With a nondimensional base a unit is refused (one line naming the
-field). Prime ship coefficients take plain numbers. The design envelope's ``speed`` (the ships' u)
-takes plain numbers too.
+field). Prime ship coefficients take plain numbers. The design envelope's ``speed`` of an SI base
+is the tow's speed in m/s (``"5 kn"`` accepted; towfmu.studies.design_spec converts it to the
+ships' u = speed / U).
 """
 
 from __future__ import annotations
@@ -26,7 +27,7 @@ __all__ = ["base_is_si", "read_quantities"]
 _WITH_UNITS = ("tension", "length", "xp1", "xp2", "tc")
 #: The design spec's envelope entries and effort limits, by kind.
 _ENVELOPE_KINDS = {"tension": "force", "length": "length", "attachment_leading": "length",
-                   "attachment_trailing": "length"}  # fmt: skip
+                   "attachment_trailing": "length", "speed": "speed"}  # fmt: skip
 _EFFORT_KINDS = {"pole_placement_time_constant": "time", "angle": "angle"}
 
 
