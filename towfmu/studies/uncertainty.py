@@ -488,9 +488,10 @@ class UncertaintyResult:
             t = self.tc_crit[np.isfinite(self.tc_crit)]
             if t.size:
                 qt = quantiles(t * t_)
-                lines.append(f"  critical TC ({self.tc_crit.size} samples, nominal TC {self.tc0 * t_:g}{tu}): median "
+                some = "" if t.size == self.tc_crit.size else f", {t.size} with a crossing in the range"
+                lines.append(f"  critical TC ({self.tc_crit.size} samples{some}, nominal TC {self.tc0 * t_:g}{tu}): median "
                              f"{qt['median']:.4g}, 5-95 % [{qt['p05']:.4g}, {qt['p95']:.4g}]{tu}; "
-                             f"P(TC_crit < TC) = {np.mean(t < self.tc0):.3g}")  # fmt: skip
+                             f"P(TC_crit < TC) = {np.mean(t < self.tc0):.3g}{' of those' if some else ''}")  # fmt: skip
         if self.sobol is not None:
             for key, what in (("degree", "D"), ("unstable", "1[D > 0]")):
                 so = self.sobol[key]
