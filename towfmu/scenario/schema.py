@@ -369,20 +369,25 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
 
 
 def nondimensional_twin(scenario: Scenario) -> Scenario:
-    """The same tow in the thesis' nondimensional form: the model underneath an SI scenario (ships,
-    towline, controller and initial state as they are; the simulation block divided by L/U) as a
-    scenario of its own, for an analysis that runs the FMUs in the model's units. A nondimensional
-    scenario is its own twin."""
+    """The same tow in the model's units: for an SI scenario, the SI scenario at the unit scale
+    (L = 1 m, U = 1 m/s, rho/2 = 1 kg/m^3, where every factor is exactly 1), its ships, towline,
+    controller and initial state the model's, the towed ship ``L2 / L`` long (its attachment keeps
+    its range), the simulation block divided by L/U: an analysis that runs the FMUs on it works in
+    the model's units. A nondimensional scenario is its own twin."""
     if not scenario.is_si:
         return scenario
     t = scenario.scale.time
     sim = scenario.simulation
-    nd = dataclasses.replace(
-        scenario, scale=NONDIMENSIONAL, units=None, ship_lengths=(1.0, 1.0), warnings=(),
+    L1, L2 = scenario.ship_lengths
+    unit = dataclasses.replace(
+        scenario, scale=Scale(1.0, 1.0, 2.0), ship_lengths=(1.0, L2 / L1), warnings=(),
         simulation=dataclasses.replace(sim, step_size=sim.step_size / t, stop_time=sim.stop_time / t,
                                        output_interval=sim.output_interval / t),
     )  # fmt: skip
-    return parse_scenario(scenario_to_dict(nd), origin=f"<{scenario.name}, nondimensional>")
+    d = si_source(unit)
+    d.pop("speed_knots", None)
+    d.update(speed=1.0, water_density=2.0, name=scenario.name)
+    return parse_scenario(d, origin=f"<{scenario.name}, in the model's units>")
 
 
 def check_gains(scenario: Scenario) -> tuple[float, float, float, float]:
