@@ -842,3 +842,22 @@ def test_mariner_in_si_reads_in_si(tmp_path) -> None:
     nd = compute_margins(nondimensional_twin(sc))  # the same margins on the nondimensional twin
     assert lin["margins"]["hopf"]["tc"] == pytest.approx(nd.hopf.tc * sc.scale.time, rel=1e-9)
     assert lin["margins"]["least_damped_mode"]["period"] == pytest.approx(nd.mode.period * sc.scale.time, rel=1e-12)
+
+
+def test_the_nondimensional_twin_is_the_same_model() -> None:
+    """limit-cycle runs an SI scenario's twin at the unit scale: the same 8x8, the towed barge's bridle
+    (45 m on a 32 m reference length: 1.41 L) kept, the simulation in L/U."""
+    from towfmu.linear.stability import analytic_jacobian
+    from towfmu.scenario import load_scenario
+    from towfmu.scenario.schema import nondimensional_twin
+
+    for name in ("tug_barge", "mariner_tow"):
+        sc = load_scenario(name)
+        twin = nondimensional_twin(sc)
+        assert twin.user_units.factor("rate") == 1.0 and twin.user_units.factor("force") == 1.0
+        assert np.array_equal(analytic_jacobian(twin), analytic_jacobian(sc)) or np.allclose(
+            analytic_jacobian(twin), analytic_jacobian(sc), rtol=1e-14, atol=0.0
+        )
+        assert twin.towline.attachment_trailing == pytest.approx(sc.towline.attachment_trailing, rel=1e-15)
+        assert twin.simulation.stop_time == pytest.approx(sc.simulation.stop_time / sc.scale.time, rel=1e-15)
+    assert nondimensional_twin(load_scenario("tug_barge")).towline.attachment_trailing == pytest.approx(45 / 32)
