@@ -7,7 +7,19 @@ per-hull names ``v, r, psi, y``.
 
 from __future__ import annotations
 
-__all__ = ["GAIN_NAMES", "MASTER_NAMES", "SIGNAL_NAMES", "STATE_NAMES", "STATE_ORDER", "UNCONTROLLED_STATE_ORDER"]
+import re
+
+__all__ = [
+    "GAIN_NAMES",
+    "KEEP_ROWS",
+    "MASTER_NAMES",
+    "MAX_NAME_LENGTH",
+    "name_problem",
+    "SIGNAL_NAMES",
+    "STATE_NAMES",
+    "STATE_ORDER",
+    "UNCONTROLLED_STATE_ORDER",
+]
 
 #: The thesis' state order of the 8x8 linear model (Appendix H), of the extractor's Jacobian and of
 #: the monolithic reference ODE.
@@ -22,3 +34,21 @@ SIGNAL_NAMES = (*STATE_NAMES, "delta", "gamma")
 GAIN_NAMES = ("k_psi", "k_v", "k_r", "k_y")
 #: The co-simulation master algorithms (:mod:`towfmu.master.algorithms`); the first is the default.
 MASTER_NAMES = ("second-order", "gauss-seidel", "jacobi", "predictor-corrector")
+#: Output rows a run keeps in memory for its result (the command line's plots and summary, the API's
+#: ``towfmu.simulate(keep=...)``); beyond that the rows are thinned evenly (TimeSeriesRecorder); the
+#: CSV a command writes has every row.
+KEEP_ROWS = 20_000
+#: The longest name of a scenario or a study: it names an output folder (file names stop at 255 bytes).
+MAX_NAME_LENGTH = 100
+_NAME_RE = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
+
+
+def name_problem(name: object) -> str | None:
+    """Why ``name`` cannot name a scenario or a study (and so an output folder), or None: it must be
+    a string of letters, digits, '.', '_' or '-', the first a letter or digit, matched in full (no
+    trailing newline), at most MAX_NAME_LENGTH characters."""
+    if not isinstance(name, str) or not _NAME_RE.fullmatch(name):
+        return f"{name!r} must be letters, digits, '.', '_' or '-' (it names the output directory)"
+    if len(name) > MAX_NAME_LENGTH:
+        return f"{len(name)} characters is too long (at most {MAX_NAME_LENGTH}: it names the output directory)"
+    return None

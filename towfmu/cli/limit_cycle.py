@@ -40,6 +40,7 @@ from typing import Optional, Sequence
 
 import numpy as np
 
+from towfmu.cli.common import claim_output
 from towfmu.cli.study_options import StudyArgumentParser, run_cli
 from towfmu.errors import Interrupted, ScenarioError
 from towfmu.nonlinear import (
@@ -52,6 +53,7 @@ from towfmu.nonlinear import (
 )
 from towfmu.nonlinear.cycle import DEFAULT_STEP
 from towfmu.nonlinear.motion import DEFAULT_TOLERANCE
+from towfmu.outdir import write_text
 from towfmu.presentation.nonlinear import limit_cycle_json
 from towfmu.scenario import STATE_NAMES, Controller, Scenario, load_scenario
 from towfmu.scenario.schema import nondimensional_twin
@@ -226,12 +228,12 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
         for opt in ("starts", "edges"):
             if getattr(args, opt) is not None:
                 raise ScenarioError(f"--{opt}", "only with --tc")
+        folder = claim_output(args.out) if args.out is not None else None  # one writer per folder, before the work
         r = limit_cycle(scenario, **options)
         files = []
-        if args.out is not None:
-            args.out.mkdir(parents=True, exist_ok=True)
-            out = args.out / "motion.json"
-            out.write_text(json.dumps(limit_cycle_json(r, units), indent=2) + "\n", encoding="utf-8")
+        if folder is not None:
+            out = folder / "motion.json"
+            write_text(out, json.dumps(limit_cycle_json(r, units), indent=2) + "\n")
             files.append(out)
         return r.describe(units), files
     tcs = [x / ft for x in parse_tc(args.tc)]
@@ -244,7 +246,7 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
     edges = [x / ft for x in _list(args.edges, "--edges")] if args.edges is not None else None
     from towfmu.studies.executors import make_executor
 
-    out_dir = args.out if args.out is not None else Path("results") / "limit_cycle" / scenario.name
+    out_dir = claim_output(args.out if args.out is not None else Path("results") / "limit_cycle" / scenario.name)
     with make_executor(workers=workers, progress=not args.quiet) as ex:
         try:
             d = hopf_diagram(scenario, tcs, initial_amplitudes=starts, executor=ex, edges=edges,

@@ -17,8 +17,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Optional
 
-from towfmu.cli.common import EXIT_OK, CommandParser, run_command, whole_number
-from towfmu.errors import FmuMissingError, ScenarioError
+from towfmu.cli.common import EXIT_OK, CommandParser, claim_output, run_command, whole_number
+from towfmu.errors import ClusterError, ScenarioError
+from towfmu.outdir import write_bytes, write_text
 
 __all__ = ["build_parser", "main"]
 
@@ -40,6 +41,7 @@ def build_parser() -> CommandParser:
             "the figures and optionally a probability map and report.html.",
             width=88,
         ),
+        extras=[("SALib", "sobol")],  # the Sobol indices (--sobol 0 skips them)
         examples=[
             "towfmu uncertainty scenarios/stable.json --spread 20%",
             "towfmu uncertainty scenarios/stable.json --spec my_spreads.json --region length --report",
@@ -98,7 +100,7 @@ def _write_figures(result, out: Path) -> list[Path]:
     for name, uri in made.items():
         if uri:
             path = out / name
-            path.write_bytes(base64.b64decode(uri.split(",", 1)[1]))
+            write_bytes(path, base64.b64decode(uri.split(",", 1)[1]))
             written.append(path)
     return written
 
@@ -115,18 +117,18 @@ def _body(args: argparse.Namespace) -> int:
     if args.sobol and args.sobol & (args.sobol - 1):
         raise ScenarioError("--sobol", f"must be a power of 2, got {args.sobol}")
     check_nominal(scenario, spec)  # a nominal scenario that cannot be evaluated: exit 2 before any work
-    out: Path = args.out if args.out is not None else Path("results") / "uncertainty" / scenario.name
+    out: Path = claim_output(args.out if args.out is not None else Path("results") / "uncertainty" / scenario.name)
     from towfmu.studies.executors import make_executor
 
     try:
         executor = make_executor(workers=args.workers, dask=args.dask, progress=not args.quiet)
     except (OSError, TimeoutError, ValueError) as exc:
-        raise FmuMissingError(f"--dask: cannot connect to {args.dask} ({exc})") from None
+        raise ClusterError(f"--dask: cannot connect to {args.dask} ({exc})") from None
     out.mkdir(parents=True, exist_ok=True)
     path = out / "uncertainty.json"
 
     def keep(partial) -> None:  # every stage's results on disk as soon as they exist
-        path.write_text(json.dumps(partial.to_json_dict(), indent=2) + "\n", encoding="utf-8")
+        write_text(path, json.dumps(partial.to_json_dict(), indent=2) + "\n")
 
     with executor as ex:
         result = run_uncertainty(scenario, spec, ex, tc_samples=args.tc_samples, sobol_n=args.sobol or None,

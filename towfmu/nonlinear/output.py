@@ -12,6 +12,7 @@ from numpy.typing import NDArray
 
 from towfmu.nonlinear.diagram import HopfDiagram
 from towfmu.nonlinear.motion import CYCLE_SIGNALS
+from towfmu.outdir import replacing, save_figure
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, SIGNAL_KINDS, Units
 from towfmu.presentation.nonlinear import edge_row, hopf_row, signal_factor
 
@@ -43,8 +44,7 @@ def write_hopf_csv(diagram: HopfDiagram, path: Union[str, Path], units: Units = 
     cycle for "limit cycle", of the last swing before the stop for "diverges"); returns the path."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(HOPF_CSV_COLUMNS)
         for r in diagram.rows:
@@ -64,8 +64,7 @@ def write_edges_csv(diagram: HopfDiagram, path: Union[str, Path], units: Units =
     lingers on, empty if it does not linger; normal_form_*: the normal form's cycle there)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(EDGE_CSV_COLUMNS)
         for e in diagram.edges:
@@ -167,6 +166,6 @@ def plot_hopf(diagram: HopfDiagram, path: Union[str, Path], units: Units = NONDI
                  f"xp2 = {diagram.xp2:g}, rudder limit {diagram.rudder_limit:g} rad "
                  f"({diagram.engine}, step {diagram.step_size:g})")  # fmt: skip
     fig.suptitle(title, fontsize=9)
-    fig.savefig(path, dpi=120)
+    save_figure(fig, path, dpi=120)
     plt.close(fig)
     return path

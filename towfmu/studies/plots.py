@@ -19,6 +19,7 @@ from typing import TYPE_CHECKING, Any, Union
 
 import numpy as np
 
+from towfmu.outdir import save_figure
 from towfmu.presentation import axis_label, degree_label, parameter_value_text
 from towfmu.studies.parameters import GEOMETRY_PARAMETERS, base_value, parameter
 
@@ -83,7 +84,7 @@ def plot_sweep(result: SweepResult, path: Union[str, Path]) -> Path:
     if any(result.combinations[0]):
         ax.legend(fontsize=8)
     out = Path(path)
-    fig.savefig(out, dpi=130)
+    save_figure(fig, out, dpi=130)
     plt.close(fig)
     return out
 
@@ -167,6 +168,6 @@ def plot_region(result: RegionResult, path: Union[str, Path]) -> Path:
                  f"({result.method}, {root})\n{_fixed_text(spec, varied)}", fontsize=10)  # fmt: skip
     ax.grid(True, alpha=0.3)
     out = Path(path)
-    fig.savefig(out, dpi=130)
+    save_figure(fig, out, dpi=130)
     plt.close(fig)
     return out

@@ -15,6 +15,7 @@ from typing import Any, Union
 
 import numpy as np
 
+from towfmu.outdir import replacing, write_text
 from towfmu.studies.classical import classical_stable
 from towfmu.studies.crossing import DIRECTIONS, XTOL
 from towfmu.studies.region import RegionResult
@@ -80,7 +81,7 @@ def write_region(result: RegionResult, out_dir: Union[str, Path], plot: bool = T
     written = []
     header, rows = region_rows(result)
     path = out / "region.csv"
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow(header)
         w.writerows(rows)
@@ -89,7 +90,7 @@ def write_region(result: RegionResult, out_dir: Union[str, Path], plot: bool = T
     units = result.spec.base.user_units
     fo = [units.parameter_factor(n) for n in result.outer_names]
     fy, fr = units.parameter_factor(result.y_name), units.factor("rate")
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow([*result.outer_names, result.y_name, "degree_of_stability", "classical"])
         for p, coords in enumerate(result.outer_values):
@@ -99,7 +100,7 @@ def write_region(result: RegionResult, out_dir: Union[str, Path], plot: bool = T
                 w.writerow([*lead, _fmt(yv * fy), _fmt(result.degree[p, j] * fr), cl])
     written.append(path)
     path = out / "region.json"
-    path.write_text(json.dumps(region_summary(result), indent=2) + "\n", encoding="utf-8")
+    write_text(path, json.dumps(region_summary(result), indent=2) + "\n")
     written.append(path)
     if plot:
         from towfmu.studies.plots import plot_region
@@ -152,7 +153,7 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
     fs = {n: units.parameter_factor(n) for n in names}
     fx, fr = units.parameter_factor(result.spec.vary.name), units.factor("rate")
     path = out / "sweep.csv"
-    with path.open("w", newline="", encoding="utf-8") as fh:
+    with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
         w.writerow([*names, result.spec.vary.name, "degree_of_stability", "critical_frequency", "verdict"])
         for c, combo in enumerate(result.combinations):
@@ -184,7 +185,7 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
         "executor": result.executor,
         "units": _units_entry(units, [*names, result.spec.vary.name]),
     }
-    path.write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    write_text(path, json.dumps(summary, indent=2) + "\n")
     files.append(path)
     if plot:
         from towfmu.studies.plots import plot_sweep
