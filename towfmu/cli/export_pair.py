@@ -42,7 +42,7 @@ def export_pair(args: argparse.Namespace) -> int:
     write_pair_fmu(system, step, out, args.fmu_dir)  # a PairFmuError: one line, exit 1
     print(
         f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB): scenario {scenario.name}, 4 FMUs in one, internal step "
-        f"{step:g}, outputs {', '.join(pair_outputs(system))}"
+        f"{step:g}{' s' if scenario.is_si else ''}, outputs {', '.join(pair_outputs(system))}"
     )
     return EXIT_OK
 
