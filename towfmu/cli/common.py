@@ -153,6 +153,7 @@ EXTRAS = {
     "fmu_manipulation_toolbox": "interop",
     "libcosimpy": "engines",
     "ecospy": "engines",
+    "bokeh": "explore",
 }
 
 

@@ -26,6 +26,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "ship": ("ship", "a ship's prime coefficients from its main particulars (Clarke et al. 1983)"),
     "export-ssp": ("export_ssp", "write a scenario as an SSP 1.0 package for other FMI/SSP tools"),
     "export-pair": ("export_pair", "write a scenario as one FMU (the four FMUs in an FMU container)"),
+    "explore": ("explore", "the stability explorer in the browser: live verdict, eigenvalues, map, simulate"),
 }
 
 
