@@ -150,7 +150,7 @@ def make_document(doc: Any, base: Explorer, fmu_dir: Optional[str] = None,
     zero_src = ColumnDataSource({"xs": [], "ys": []})
     hatch_miss = ColumnDataSource({"x": [], "y": [], "w": [], "h": []})
     hatch_pess = ColumnDataSource({"x": [], "y": [], "w": [], "h": []})
-    point_src = ColumnDataSource({"x": [], "y": []})
+    point_src = ColumnDataSource({"x": [], "y": []}, name="map-point")
     mapper = LinearColorMapper(palette=RdBu11, low=-1, high=1)
     smap = figure(width=460, height=380, tools="tap,pan,wheel_zoom,reset,save", name="map", css_classes=["stability-map"],
                   title="stability map (blue stable, red unstable; click to set)")  # fmt: skip
@@ -179,7 +179,7 @@ def make_document(doc: Any, base: Explorer, fmu_dir: Optional[str] = None,
         f = figure(width=340, height=200, title=label, css_classes=["sim-plot"], x_axis_label=f"time [{t_unit}]", y_axis_label=f"[{unit}]",
                    tools="pan,wheel_zoom,box_zoom,reset,save")  # fmt: skip
         for k, s in enumerate(sigs):
-            sim_srcs[s] = ColumnDataSource({"t": [], "v": []})
+            sim_srcs[s] = ColumnDataSource({"t": [], "v": []}, name=f"sim-{s}")
             f.line("t", "v", source=sim_srcs[s], color=_COLOURS[k], legend_label=s, line_width=1.5)
         f.legend.label_text_font_size = "8pt"
         f.legend.location = "top_left"
@@ -190,7 +190,8 @@ def make_document(doc: Any, base: Explorer, fmu_dir: Optional[str] = None,
     url_src.js_on_change("data", CustomJS(args={"src": url_src}, code=_URL_JS))
     export_src = ColumnDataSource({"text": [ex.export_json()], "name": [f"{ex.original.name}_explored.json"]})
     export_button = Button(label="Export scenario JSON", width=180, name="export", css_classes=["export"])
-    export_button.js_on_click(CustomJS(args={"src": export_src}, code=_DOWNLOAD_JS))
+    # (url_src rides along so that it is in the document: a model no root reaches is not synchronised)
+    export_button.js_on_click(CustomJS(args={"src": export_src, "url": url_src}, code=_DOWNLOAD_JS))
 
     # ------------------------------------------------------------------ redraws
     def draw_verdict(sentence: Optional[str]) -> None:

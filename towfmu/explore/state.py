@@ -187,6 +187,7 @@ class Explorer:
         source = self._source_with(new)
         scenario = parse_scenario(source, origin=f"<{self.original.name}, explored>")  # ScenarioError if refused
         self.values, self.source, self.scenario = new, source, scenario
+        self.units = scenario.user_units  # the speed sets the scale (a rate's factor is U/L)
         self._model = AnalyticModel(scenario)
         if moved is not None:
             self.last_moved = moved

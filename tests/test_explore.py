@@ -1,0 +1,173 @@
+"""towfmu explore without a browser: the explorer's state against the closed form and the margins,
+SI against its nondimensional twin, deep links, Export reproduced by towfmu run, the simulation
+child (progress, cancel) against towfmu run's time series, and the command's bad input."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+import threading
+
+import numpy as np
+import pytest
+
+from towfmu.api import load_scenario
+from towfmu.errors import ScenarioError
+from towfmu.explore.state import Explorer
+from towfmu.linear.stability import analytic_jacobian
+from towfmu.nonlinear.margins import compute_margins
+from towfmu.scenario import parse_scenario
+from towfmu.scenario.schema import nondimensional_twin
+
+pytest.importorskip("bokeh")
+
+
+@pytest.fixture(scope="module")
+def unstable():
+    return Explorer(load_scenario("unstable"))
+
+
+@pytest.fixture(scope="module")
+def tug():
+    return Explorer(load_scenario("tug_barge"))
+
+
+def test_controls_and_ranges_hold_the_nearest_crossings(unstable):
+    ex = unstable
+    assert list(ex.controls) == ["tension", "length", "tc", "xp1", "xp2"]
+    m = compute_margins(ex.original, hopf=False)
+    for name, c in ex.controls.items():
+        assert c.start < c.value < c.end
+        g = m.margins[name]
+        for cross in (g.below, g.above):
+            if cross is not None and name in ("xp1", "xp2"):  # the whole attachment range
+                assert (c.start, c.end) == (0.0, 1.0) and c.start < cross.value < c.end
+            elif cross is not None:  # well inside: a factor 1.5 from either end
+                assert 1.5 * c.start < cross.value < c.end / 1.5
+
+
+def test_verdict_is_the_closed_form_on_each_side_of_the_critical_tc():
+    ex = Explorer(load_scenario("unstable"))
+    tc = compute_margins(ex.original, hopf=False).margins["tc"].below.value
+    for factor, word in ((0.98, "stable"), (1.02, "unstable")):
+        ex.set_values({"tc": tc * factor})
+        v = ex.verdict()
+        ref = np.linalg.eigvals(analytic_jacobian(load_scenario("unstable", time_constant=tc * factor)))
+        assert v.verdict == word and v.text.startswith(f"{word}: degree of stability ")
+        assert v.degree == pytest.approx(ref.real.max(), rel=1e-9)
+        assert v.text.endswith(" per L/U")
+
+
+def test_si_verdict_equals_its_nondimensional_twin_times_u_over_l(tug):
+    sc = tug.original
+    v = tug.verdict()
+    twin = np.linalg.eigvals(analytic_jacobian(nondimensional_twin(sc))).real.max()
+    assert v.degree == pytest.approx(twin * sc.scale.speed / sc.scale.length, rel=1e-9)
+    assert v.text.endswith(" 1/s")
+    assert tug.controls["length"].unit == "m" and tug.controls["tension"].unit == "N"
+    assert tug.controls["speed"].value == pytest.approx(6 * 0.514444, rel=1e-5)
+
+
+def test_speed_rescales_the_model_as_a_reparsed_scenario(tug):
+    ex = Explorer(tug.original)
+    ex.set_values({"speed": 2.5})
+    src = json.loads(json.dumps(tug.original.source))
+    src["speed"] = 2.5
+    ref = np.linalg.eigvals(analytic_jacobian(parse_scenario(src))).real.max() * 2.5 / 32.0
+    assert ex.verdict().degree == pytest.approx(ref, rel=1e-9)
+    x, lam = ex.path("speed", 5)
+    k = int(np.argmin(abs(x - 2.5)))
+    ex2 = Explorer(tug.original)
+    ex2.set_values({"speed": float(x[k])})
+    assert lam[k].real == pytest.approx(ex2.verdict().degree, rel=1e-9)
+
+
+def test_path_and_map_agree_with_the_verdict(unstable):
+    ex = Explorer(unstable.original)
+    x, lam = ex.path("tc", 7)
+    for xi, li in zip(x[[0, -1]], lam[[0, -1]], strict=True):
+        ex.set_values({"tc": float(xi)})
+        assert li.real == pytest.approx(ex.verdict().degree, rel=1e-9)
+    m = ex.stability_map("tc", "length", 9)
+    ex.set_values({"tc": float(m.x[3]), "length": float(m.y[5])})
+    assert m.degree[5, 3] == pytest.approx(ex.verdict().degree, rel=1e-9)
+    assert m.classical is not None and m.classical.shape == (9, 9)
+    with pytest.raises(ScenarioError):
+        ex.stability_map("tc", "tc")
+
+
+def test_deep_link_values_and_bad_values(unstable):
+    ex = Explorer(unstable.original)
+    ex.set_values({"TC": "1.05", "l": "1.3"})
+    assert ex.values["tc"] == 1.05 and ex.values["length"] == 1.3
+    assert "tc=1.05" in ex.query() and "length=1.3" in ex.query()
+    with pytest.raises(ScenarioError, match="speed"):
+        ex.set_values({"speed": 2})  # a nondimensional scenario has no speed control
+    with pytest.raises(ScenarioError, match="number"):
+        ex.set_values({"tc": "fast"})
+    with pytest.raises(ScenarioError):
+        ex.set_values({"length": -1})
+    assert ex.values["length"] == 1.3  # nothing changed
+
+
+def test_export_is_the_scenario_with_the_current_values(unstable, tmp_path):
+    ex = Explorer(unstable.original)
+    ex.set_values({"tc": 1.05, "length": 1.3})
+    data = json.loads(ex.export_json())
+    sc = parse_scenario(data)
+    assert sc.controller.time_constant == 1.05 and sc.towline.length == 1.3
+    ref = load_scenario("unstable", time_constant=1.05, length=1.3)
+    assert np.array_equal(analytic_jacobian(sc), analytic_jacobian(ref))
+
+
+def _short(name: str, **values) -> Explorer:
+    ex = Explorer(load_scenario(name, stop_time=20.0))
+    if values:
+        ex.set_values(values)
+    return ex
+
+
+def test_simulate_equals_towfmu_run_of_the_export(tmp_path):
+    from towfmu.explore.simulation import SimulationRun
+    from towfmu.output.results import read_timeseries_csv
+
+    ex = _short("unstable", tc=1.05, length=1.3)
+    path = tmp_path / "exported.json"
+    path.write_text(ex.export_json())
+    fractions, out = [], {}
+    run = SimulationRun(ex.export_json(), fractions.append, out.update)
+    cmd = [sys.executable, "-m", "towfmu", "run", str(path), "--out", str(tmp_path / "run"), "--no-plots",
+           "--quiet", "--no-linearize"]  # fmt: skip
+    assert subprocess.run(cmd, capture_output=True, text=True).returncode == 0
+    run.wait(120)
+    assert out["completed"] and fractions and fractions[-1] == 1.0
+    csv = read_timeseries_csv(tmp_path / "run" / "timeseries.csv")
+    assert np.array_equal(out["time"], csv["time"])
+    for name in ("y1", "y2", "psi1", "psi2", "delta", "gamma"):
+        assert np.array_equal(out["signals"][name], csv[name]), name
+
+
+def test_cancel_stops_the_run_and_keeps_the_rows():
+    from towfmu.explore.simulation import SimulationRun
+
+    ex = Explorer(load_scenario("unstable", stop_time=2000.0))
+    started, out = threading.Event(), {}
+    run = SimulationRun(ex.export_json(), lambda f: started.set(), out.update)
+    assert started.wait(60)
+    run.cancel()
+    run.wait(60)
+    assert out["completed"] is False and "interrupted at t = " in out["message"]
+    assert 0 < out["time"][-1] < 2000.0 and len(out["time"]) == len(out["signals"]["y1"])
+
+
+@pytest.mark.parametrize(
+    "args, field",
+    [(["no_such_scenario.json"], "no_such_scenario"), (["unstable", "--port", "70000"], "--port")],
+)
+def test_bad_input_is_one_line_and_exit_2(args, field):
+    r = subprocess.run([sys.executable, "-m", "towfmu", "explore", *args, "--no-browser"], capture_output=True,
+                       text=True, timeout=60)  # fmt: skip
+    assert r.returncode == 2, r.stderr
+    lines = r.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: ") and field in lines[0]
