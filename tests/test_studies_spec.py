@@ -256,3 +256,15 @@ def test_python_m_wrappers(tmp_path):
     assert p.returncode == 2 and p.stderr.startswith("error: vary.parameter: unknown parameter 'lenght'")
     p = subprocess.run([sys.executable, "-m", "towfmu", "region", "--help"], capture_output=True, text=True)
     assert p.returncode == 0 and "--tc-range" in p.stdout
+
+
+def test_base_may_be_a_bundled_scenario_name(tmp_path):
+    """``"base": "tug_barge"`` is the bundled SI scenario (its units then admit "80 kN" in the spec);
+    a file of that name beside the spec would win; an unknown name is one error naming base."""
+    data = _set(sweep_spec(), "base", "tug_barge")
+    data["fixed"] = {"tc": "10 s"}
+    data["vary"] = {"parameter": "tension", "values": ["80 kN", "120 kN"]}
+    spec = parse_spec(data, origin=str(tmp_path / "s.json"), base_dir=tmp_path)
+    assert spec.base.is_si and spec.base.name == "tug_barge"
+    with pytest.raises(ScenarioError, match=r"^base: .*bundled"):
+        parse_spec(_set(sweep_spec(), "base", "no_such_tow"), origin=str(tmp_path / "s.json"), base_dir=tmp_path)

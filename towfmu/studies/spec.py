@@ -52,7 +52,7 @@ from numpy.typing import NDArray
 
 from towfmu.errors import ScenarioError
 from towfmu.names import name_problem
-from towfmu.scenario import Scenario, check_gains, parse_scenario, read_scenario_json, resolve_spec_path
+from towfmu.scenario import Scenario, check_gains, parse_scenario, read_scenario_json, resolve_scenario_path, resolve_spec_path
 from towfmu.scenario.validation import check_object
 from towfmu.scenario.validation import number as _number
 from towfmu.scenario.validation import type_name as _type_name
@@ -323,6 +323,11 @@ def base_scenario_dict(value: Any, base_dir: Optional[Path]) -> tuple[dict, str]
         path = Path(value)
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
+        if not path.is_file() and Path(value).name == value and not Path(value).suffix:
+            try:  # a bare name that is no file beside the spec: the bundled scenario of that name
+                path = resolve_scenario_path(value)
+            except ScenarioError as exc:
+                raise ScenarioError("base", exc.reason) from None
         try:
             data = read_scenario_json(path)
         except ScenarioError as exc:
