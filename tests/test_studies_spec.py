@@ -265,6 +265,6 @@ def test_base_may_be_a_bundled_scenario_name(tmp_path):
     data["fixed"] = {"tc": "10 s"}
     data["vary"] = {"parameter": "tension", "values": ["80 kN", "120 kN"]}
     spec = parse_spec(data, origin=str(tmp_path / "s.json"), base_dir=tmp_path)
-    assert spec.base.is_si and spec.base.name == "tug_barge"
+    assert spec.base.is_si and spec.base.towline.length * spec.base.scale.length == pytest.approx(150.0)
     with pytest.raises(ScenarioError, match=r"^base: .*bundled"):
         parse_spec(_set(sweep_spec(), "base", "no_such_tow"), origin=str(tmp_path / "s.json"), base_dir=tmp_path)

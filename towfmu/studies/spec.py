@@ -52,7 +52,14 @@ from numpy.typing import NDArray
 
 from towfmu.errors import ScenarioError
 from towfmu.names import name_problem
-from towfmu.scenario import Scenario, check_gains, parse_scenario, read_scenario_json, resolve_scenario_path, resolve_spec_path
+from towfmu.scenario import (
+    Scenario,
+    check_gains,
+    parse_scenario,
+    read_scenario_json,
+    resolve_scenario_path,
+    resolve_spec_path,
+)
 from towfmu.scenario.validation import check_object
 from towfmu.scenario.validation import number as _number
 from towfmu.scenario.validation import type_name as _type_name
