@@ -5,6 +5,7 @@
     python benchmarks/accuracy_per_cost.py --json results/accuracy_per_cost.json
     python benchmarks/region_speed.py --cosim-only --json results/region_speed.json
     python benchmarks/ecos_host_speed.py --json results/ecos_host_speed.json
+    python benchmarks/explore_speed.py --json results/explore_speed.json
     # optional, the region map before issue 14 (the code at tag layout-v1, same FMUs):
     #   git archive layout-v1 | tar -x -C /tmp/before && cp fmus/*.fmu /tmp/before/fmus/
     #   PYTHONPATH=/tmp/before python benchmarks/region_speed.py --cosim-only --json results/region_speed_before.json
@@ -109,6 +110,18 @@ def rows_of(data: Dict[str, Optional[dict]]) -> List[tuple]:
                 goal = "<= 8 s" if extraction == "step-map" and tag == "region_speed" else ""
                 rows.append((f"region --method cosim, 20 x 20, {extraction} ({label})", f"{fig['wall_time']:.2f} s",
                              goal, _ok(fig["wall_time"], 8.0) if goal else ""))  # fmt: skip
+    es = data.get("explore_speed")
+    if es:
+        tg = es["targets"]
+        for name, fig in es["scenarios"].items():
+            rows += [
+                (f"towfmu explore, {name}: control change -> verdict + eigenvalues (median)",
+                 f"{fig['change_ms']:.1f} ms", f"< {tg['change_ms']:g} ms", _ok(fig["change_ms"], tg["change_ms"])),
+                (f"towfmu explore, {name}: 40 x 40 stability map (median)", f"{fig['map_ms']:.0f} ms",
+                 f"< {tg['map_ms']:g} ms", _ok(fig["map_ms"], tg["map_ms"])),
+                (f"towfmu explore, {name}: margins, redrawn when the controls rest (median)",
+                 f"{fig['margins_ms']:.0f} ms", "", ""),
+            ]  # fmt: skip
     return rows
 
 
@@ -118,7 +131,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "benchmarks-data.md")
     args = parser.parse_args()
     names = ("cosim_speed", "engines", "accuracy_per_cost", "ecos_host_speed", "region_speed", "region_speed_before",
-             "region_before_after")  # fmt: skip
+             "region_before_after", "explore_speed")  # fmt: skip
     data = {n: _load(args.results, n) for n in names}
     rows = rows_of(data)
     loads = [f"{n}: {d['load_average']:.1f}" for n, d in data.items() if d and "load_average" in d]
