@@ -216,8 +216,8 @@ def make_document(doc: Any, base: Explorer, fmu_dir: Optional[str] = None,
         dx, dy = m.x[1] - m.x[0], m.y[1] - m.y[0]
         d = np.asarray(m.degree)
         scale = float(np.percentile(np.abs(d), 95)) or 1.0
-        mapper.low, mapper.high = -scale, scale
-        img_src.data = {"image": [d], "x": [m.x[0] - dx / 2], "y": [m.y[0] - dy / 2],
+        shade = np.sign(d) * np.sqrt(np.minimum(np.abs(d) / scale, 1.0))  # colour by sign, then by size
+        img_src.data = {"image": [shade], "x": [m.x[0] - dx / 2], "y": [m.y[0] - dy / 2],
                         "dw": [m.x[-1] - m.x[0] + dx], "dh": [m.y[-1] - m.y[0] + dy]}  # fmt: skip
         zero_src.data = _zero_contour(m.x, m.y, d)
         for src, mask in ((hatch_miss, None if m.classical is None else m.classical & (d > 0)),
@@ -411,8 +411,7 @@ def _query(ex: Explorer, axes: tuple[str, str]) -> str:
 def _units_line(ex: Explorer) -> str:
     from towfmu.presentation.quantities import units_description
 
-    kind = "SI" if ex.units.si else "nondimensional"
-    return f"{ex.original.description[:300]} — units: {kind} ({units_description(ex.units)})"
+    return f"{ex.original.description} Units: {units_description(ex.units)}."
 
 
 def _notes_html(notes: list[str]) -> str:
