@@ -35,7 +35,7 @@ def tug():
 
 def test_controls_and_ranges_hold_the_nearest_crossings(unstable):
     ex = unstable
-    assert list(ex.controls) == ["tension", "length", "tc", "xp1", "xp2"]
+    assert list(ex.controls) == ["tc", "tension", "length", "xp1", "xp2"]
     m = compute_margins(ex.original, hopf=False)
     for name, c in ex.controls.items():
         assert c.start < c.value < c.end
@@ -171,3 +171,28 @@ def test_bad_input_is_one_line_and_exit_2(args, field):
     assert r.returncode == 2, r.stderr
     lines = r.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ") and field in lines[0]
+
+
+def _chain3():
+    try:
+        return load_scenario("chain3")
+    except ScenarioError:
+        pytest.skip("no bundled chain scenario (chains, issue 20, not merged yet)")
+
+
+def test_a_chain_has_each_line_as_controls_and_its_values_go_to_the_source():
+    from towfmu.studies.parameters import AnalyticModel
+
+    sc = _chain3()
+    ex = Explorer(sc)
+    assert {"towlines[0].length", "towlines[1].length", "towlines[1].tension"} <= set(ex.controls)
+    v0 = ex.verdict()
+    assert len(v0.eigenvalues) == 4 * sc.n_ships
+    ex.set_values({"towlines[1].length": 1.7, "l": 1.4})  # "l": the first line, by the pair's alias
+    data = json.loads(ex.export_json())
+    assert data["towlines"][1]["length"] == 1.7 and data["towlines"][0]["length"] == 1.4
+    ref = np.linalg.eigvals(AnalyticModel(parse_scenario(data)).matrices({})).real.max()
+    assert ex.verdict().degree == pytest.approx(ref, rel=1e-12)
+    assert "towlines[1].length=1.7" in ex.query()
+    x, lam = ex.path("towlines[1].length", 5)
+    assert lam.shape == (5,) and x[0] == ex.controls["towlines[1].length"].start

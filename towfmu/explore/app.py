@@ -105,7 +105,8 @@ def make_document(doc: Any, base: Explorer, fmu_dir: Optional[str] = None,
     ex.last_moved = "tc" if "tc" in ex.controls else next(iter(ex.controls))
     names = ex.map_names()
     map_x = arguments.get("map_x", "tc" if "tc" in names else names[0])
-    map_y = arguments.get("map_y", "length" if "length" in names else names[1])
+    lengths = [n for n in names if n.endswith("length")]
+    map_y = arguments.get("map_y", lengths[0] if lengths else names[1])
     if map_x not in names or map_y not in names or map_x == map_y:
         notes.append(f"error: map: choose two of {', '.join(names)}")
         map_x, map_y = names[0], names[1]

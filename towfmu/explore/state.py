@@ -19,9 +19,11 @@ from __future__ import annotations
 import copy
 import json
 import math
+import re
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any, Optional
+from urllib.parse import quote
 
 import numpy as np
 from numpy.typing import NDArray
@@ -39,6 +41,12 @@ from towfmu.studies.parameters import (
     model_values,
     parameter,
 )
+
+try:  # the registry's list of a scenario's parameters (issue 20: a chain's lines by index), when it has one
+    from towfmu.studies.parameters import display_name as _display_name
+    from towfmu.studies.parameters import scenario_parameters as _scenario_parameters
+except ImportError:  # pragma: no cover - the pair-only registry
+    _scenario_parameters = _display_name = None
 
 __all__ = ["MAP_POINTS", "PATH_POINTS", "Control", "Explorer", "MapView", "Verdict"]
 
@@ -131,7 +139,11 @@ class Explorer:
 
     @staticmethod
     def _control_names(scenario: Scenario) -> list[str]:
-        names = [n for n in GEOMETRY_PARAMETERS if base_value(scenario, n) is not None]
+        if _scenario_parameters is not None:  # the registry's list (a chain's lines by index)
+            names = list(_scenario_parameters(scenario))
+        else:
+            names = [n for n in ("tc", *GEOMETRY_PARAMETERS) if base_value(scenario, n) is not None]
+            names = list(dict.fromkeys(names))  # tc first, as the registry lists them
         if scenario.is_si:
             names.append("speed")
         return names
@@ -160,7 +172,7 @@ class Explorer:
         above = m.above.value * f if m is not None and m.above is not None else None
         lo = below / RANGE_MARGIN if below is not None else value / RANGE_NO_CROSSING
         hi = above * RANGE_MARGIN if above is not None else value * RANGE_NO_CROSSING
-        if name in ("xp1", "xp2"):
+        if _is_attachment(name):
             own = attachment_limit(scenario, name) * f
             lo, hi = 0.0, own
         return float(lo), float(hi)
@@ -172,7 +184,7 @@ class Explorer:
         new = dict(self.values)
         moved = None
         for key, raw in values.items():
-            name = key if key in self.controls else _canonical(key)
+            name = key if key in self.controls else self._canonical(key)
             if name not in self.controls:
                 known = ", ".join(self.controls)
                 raise ScenarioError(key, f"not a control of this scenario; known: {known}")
@@ -192,13 +204,23 @@ class Explorer:
         if moved is not None:
             self.last_moved = moved
 
+    def _canonical(self, key: str) -> str:
+        """A control's name from an alias (``TC``, ``l``) or the other spelling of a chain's line 0."""
+        try:
+            name = parameter(key, key).name
+        except ScenarioError:
+            return key
+        if name not in self.controls and _display_name is not None:
+            return _display_name(name, getattr(self.scenario, "n_ships", 2))
+        return name
+
     def _source_with(self, values: Mapping[str, float]) -> dict[str, Any]:
         source = copy.deepcopy(self.source)
         for name, v in values.items():
-            *path, key = SOURCE_FIELDS[name]
-            block = source
+            *path, key = source_path(name, source)
+            block: Any = source
             for p in path:
-                block = block.setdefault(p, {})
+                block = block[p] if isinstance(p, int) else block.setdefault(p, {})
             block[key] = float(v)
             if name == "tc":
                 block.pop("gains", None)
@@ -280,7 +302,7 @@ class Explorer:
 
     def query(self) -> str:
         """The URL query of the current values: ``tc=1.05&length=1.3`` (the scenario's units)."""
-        return "&".join(f"{n}={_short(v)}" for n, v in self.values.items())
+        return "&".join(f"{quote(n, safe='[].')}={_short(v)}" for n, v in self.values.items())
 
     def value_text(self, name: str) -> str:
         """``"TC = 1.2"``, ``"l = 150 m"``: a control's current value in words."""
@@ -293,11 +315,27 @@ class Explorer:
         return json.dumps(self.source, indent=2) + "\n"
 
 
-def _canonical(key: str) -> str:
-    try:
-        return parameter(key, key).name
-    except ScenarioError:
-        return key
+def source_path(name: str, source: Mapping[str, Any]) -> tuple[Any, ...]:
+    """Where a control is written in a scenario's source: ``("towline", "length")`` for a pair's
+    ``length``, ``("towlines", 1, "length")`` for a chain's ``towlines[1].length`` (and for a pair name
+    in a source written with ``towlines``)."""
+    m = _LINE_NAME.fullmatch(name)
+    if m is not None:
+        j, field = int(m.group(1)), m.group(2)
+        if "towlines" in source:
+            return ("towlines", j, field)
+        return ("towline", field)
+    path = SOURCE_FIELDS[name]
+    if path[0] == "towline" and "towlines" in source:
+        return ("towlines", 0, path[1])
+    return path
+
+
+_LINE_NAME = re.compile(r"towlines\[(\d+)\]\.(tension|length|attachment_leading|attachment_trailing)")
+
+
+def _is_attachment(name: str) -> bool:
+    return name in ("xp1", "xp2") or name.endswith(("attachment_leading", "attachment_trailing"))
 
 
 def _short(v: float) -> str:
