@@ -196,3 +196,57 @@ def test_a_chain_has_each_line_as_controls_and_its_values_go_to_the_source():
     assert "towlines[1].length=1.7" in ex.query()
     x, lam = ex.path("towlines[1].length", 5)
     assert lam.shape == (5,) and x[0] == ex.controls["towlines[1].length"].start
+
+
+def test_fixed_gains_are_four_controls_and_the_same_tow_as_its_tc():
+    tc = load_scenario("unstable")
+    gains = dict(zip(("k_psi", "k_v", "k_r", "k_y"), tc.controller.resolved_gains(tc.leading), strict=True))
+    ex = Explorer(load_scenario("unstable", gains=gains))
+    assert list(ex.controls)[:4] == ["gain.k_psi", "gain.k_v", "gain.k_r", "gain.k_y"] and "tc" not in ex.controls
+    assert ex.verdict().degree == pytest.approx(Explorer(tc).verdict().degree, rel=1e-12)
+    x, lam = ex.path("gain.k_y", 5)  # batched over the gain = re-read with that gain
+    one = Explorer(load_scenario("unstable", gains={**gains, "k_y": float(x[3])}))
+    assert lam[3].real == pytest.approx(one.verdict().degree, rel=1e-12)
+    m = ex.stability_map("gain.k_psi", "length", 5)
+    ex.set_values({"gain.k_psi": float(m.x[2]), "length": float(m.y[4])})
+    assert m.degree[4, 2] == pytest.approx(ex.verdict().degree, rel=1e-12)
+    data = json.loads(ex.export_json())
+    assert data["controller"]["gains"]["k_psi"] == float(m.x[2]) and "time_constant" not in data["controller"]
+
+
+@pytest.mark.parametrize("name, overrides", [("unstable", {}), ("tug_barge", {}), ("stable", {"gains": "fixed"})])
+def test_the_page_builds_for_each_kind_of_scenario(name, overrides):
+    from bokeh.document import Document
+
+    from towfmu.explore.app import make_document
+
+    sc = load_scenario(name)
+    if overrides:
+        g = sc.controller.resolved_gains(sc.leading)
+        sc = load_scenario(name, gains=dict(zip(("k_psi", "k_v", "k_r", "k_y"), g, strict=True)))
+    doc = Document()
+    make_document(doc, Explorer(sc), arguments={"length": "1.3" if not sc.is_si else "160", "bogus": "1"})
+    divs = [m for m in doc.models if type(m).__name__ == "Div"]
+    verdict = next(d.text for d in divs if 'id="verdict"' in d.text)
+    assert ">stable: degree of stability" in verdict or ">unstable: degree of stability" in verdict
+    assert any("error: bogus: not a control" in d.text for d in divs)
+    assert doc.get_model_by_name("map-point").data["y"] == [1.3 if not sc.is_si else 160.0]
+
+
+def test_the_server_serves_its_own_scripts_warns_for_another_host_and_stops_on_ctrl_c():
+    import re
+    import urllib.request
+
+    from towfmu.explore.browser import serve
+
+    with serve("unstable", extra=("--host", "0.0.0.0")) as info:
+        assert re.fullmatch(r"serving on http://127\.0\.0\.1:\d+/", info["line"])
+        page = urllib.request.urlopen(info["url"] + "?tc=1.0", timeout=30).read().decode()
+        refs = re.findall(r'(?:src|href)="([^"]+)"', page)
+        assert refs and all(r.startswith("/static/") for r in refs), refs
+        assert "cdn" not in page.lower() and "https://" not in page
+        for r in refs[:2]:  # and they are really there
+            assert urllib.request.urlopen(info["url"].rstrip("/") + r, timeout=30).status == 200
+    assert info["returncode"] in (0, 130)
+    err = info["process"].stderr.read()
+    assert "warning: --host 0.0.0.0: the explorer is reachable from other machines" in err

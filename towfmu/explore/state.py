@@ -29,6 +29,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from towfmu.errors import ScenarioError
+from towfmu.linear.closed_form import coupled_matrix
+from towfmu.names import GAIN_NAMES
 from towfmu.nonlinear.margins import Margins, compute_margins, least_damped_mode
 from towfmu.presentation.quantities import SYMBOLS, parameter_unit_text, parameter_value_text, rate_text
 from towfmu.scenario import Scenario, parse_scenario
@@ -38,6 +40,7 @@ from towfmu.studies.parameters import (
     AnalyticModel,
     attachment_limit,
     base_value,
+    closed_form_inputs,
     model_values,
     parameter,
 )
@@ -62,6 +65,7 @@ SOURCE_FIELDS: dict[str, tuple[str, ...]] = {
     "xp1": ("towline", "attachment_leading"),
     "xp2": ("towline", "attachment_trailing"),
     "speed": ("speed",),
+    **{f"gain.{g}": ("controller", "gains", g) for g in GAIN_NAMES},
 }
 #: A range's ends beyond the outermost crossing (factor), so every crossing lies well inside.
 RANGE_MARGIN = 1.6
@@ -144,6 +148,8 @@ class Explorer:
         else:
             names = [n for n in ("tc", *GEOMETRY_PARAMETERS) if base_value(scenario, n) is not None]
             names = list(dict.fromkeys(names))  # tc first, as the registry lists them
+        if scenario.controller.time_constant is None and getattr(scenario, "n_ships", 2) == 2:
+            names = [f"gain.{g}" for g in GAIN_NAMES] + [n for n in names if n != "tc"]
         if scenario.is_si:
             names.append("speed")
         return names
@@ -151,6 +157,9 @@ class Explorer:
     def _initial_value(self, scenario: Scenario, name: str) -> float:
         if name == "speed":
             return float(scenario.scale.speed)
+        if name.startswith("gain."):
+            gains = scenario.controller.resolved_gains(scenario.leading)
+            return float(gains[GAIN_NAMES.index(name[5:])]) * self.units.parameter_factor(name)
         return float(base_value(scenario, name)) * self.units.parameter_factor(name)  # type: ignore[arg-type]
 
     def _unit(self, name: str) -> str:
@@ -158,13 +167,22 @@ class Explorer:
 
     def _label(self, name: str) -> str:
         unit = self._unit(name)
-        text = "speed U" if name == "speed" else f"{parameter(name).description} {SYMBOLS.get(name, name)}"
+        if name == "speed":
+            text = "speed U"
+        elif name.startswith("gain."):
+            text = f"autopilot gain {name[5:]}"
+        else:
+            text = f"{parameter(name).description} {SYMBOLS.get(name, name)}"
         return f"{text} [{unit}]" if unit else text
 
     def _range(self, scenario: Scenario, name: str, value: float, margins: Margins) -> tuple[float, float]:
         """The control's range: the nearest crossing on each side (compute_margins) well inside."""
         if name == "speed":
             return value / 2.0, value * 2.0
+        if name.startswith("gain."):  # no margins for a gain: a factor 3 either way (0: -1 .. 1)
+            return (
+                (-1.0, 1.0) if value == 0.0 else tuple(sorted((value / RANGE_NO_CROSSING, value * RANGE_NO_CROSSING)))
+            )
         f = self.units.parameter_factor(name)
         m = margins.margins.get(name)
         lo = hi = value
@@ -224,13 +242,32 @@ class Explorer:
             block[key] = float(v)
             if name == "tc":
                 block.pop("gains", None)
+            elif name.startswith("gain."):
+                source["controller"].pop("time_constant", None)
         return source
 
     # ------------------------------------------------------------------ views
 
     def _model_values(self, values: Mapping[str, Any]) -> dict[str, Any]:
-        """User values (name -> array) of the parameters (not the speed) in the model's units."""
-        return model_values(self.scenario, values)
+        """User values (name -> array) of the registry's parameters (not the speed, not a gain) in
+        the model's units."""
+        return model_values(self.scenario, {k: v for k, v in values.items() if not k.startswith("gain.")})
+
+    def _matrices(self, values: Mapping[str, Any]) -> NDArray[np.float64]:
+        """The closed form's matrices (..., n, n) at a batch of user values (name -> array; not the
+        speed); a pair's fixed gains ``gain.<k>`` are set in the gains the closed form takes."""
+        rest = self._model_values(values)
+        gains = {k: v for k, v in values.items() if k.startswith("gain.")}
+        if not gains:
+            return self._model.matrices(rest)
+        inputs = closed_form_inputs(self.scenario, rest)
+        g = np.asarray(inputs["gains"], dtype=float)
+        shape = np.broadcast_shapes(g.shape[:-1], *(np.shape(v) for v in gains.values()))
+        g = np.broadcast_to(g, shape + (4,)).copy()
+        for k, v in gains.items():
+            g[..., GAIN_NAMES.index(k[5:])] = np.asarray(v, dtype=float) / self.units.parameter_factor(k)
+        inputs["gains"] = g
+        return coupled_matrix(**inputs)
 
     def verdict(self) -> Verdict:
         """The verdict and the eigenvalues at the current values (one 8x8 of the closed form)."""
@@ -264,7 +301,7 @@ class Explorer:
             w = np.linalg.eigvals(np.asarray(mats))
             r = np.array([u / self.units.scale.length for u in values])[:, None]  # 1/s per 1/(L/U) at each U
         else:
-            w = np.linalg.eigvals(self._model.matrices(self._model_values({name: values})))
+            w = np.linalg.eigvals(self._matrices({name: values}))
             r = self.units.factor("rate")
         w = w * r
         k = np.argmax(w.real, axis=-1)[..., None]
@@ -292,13 +329,17 @@ class Explorer:
         x, y = self.grid(x_name, n), self.grid(y_name, n)
         values = {x_name: x[None, :], y_name: y[:, None]}
         mv = self._model_values(values)
-        degree = self._model.degree(mv) * self.units.factor("rate")
+        degree = np.linalg.eigvals(self._matrices(values)).real.max(axis=-1) * self.units.factor("rate")
         classical = None
         if {"tension", "length", "xp2"} & {x_name, y_name}:
             classical = np.broadcast_to(classical_stable(self.scenario, mv), degree.shape)
         return MapView(x_name, y_name, x, y, np.broadcast_to(degree, (n, n)), classical)
 
     # ------------------------------------------------------------------ links and export
+
+    def degree_at(self, values: Mapping[str, Any]) -> NDArray[np.float64]:
+        """The degree of stability [per time unit] at a batch of user values (not the speed)."""
+        return np.linalg.eigvals(self._matrices(values)).real.max(axis=-1) * self.units.factor("rate")
 
     def query(self) -> str:
         """The URL query of the current values: ``tc=1.05&length=1.3`` (the scenario's units)."""
