@@ -1,61 +1,56 @@
-"""The whole tow as one FMU: the four FMUs in an FMU Manipulation Toolbox container.
+"""The whole tow as one FMU: the system's FMUs inside towfmu's own container runtime.
 
-:func:`container_description` turns a :class:`~towfmu.system.SystemDescription`
-(for a scenario: ``system.towing_pair``) into the toolbox's JSON container
-description: the FMUs, the connections as links, every parameter of every
-instance as a ``start`` entry, and the recorded signals (y1, y2, psi1, psi2,
-v1, v2, r1, r2, delta, gamma) plus the guard variables as outputs.
-:func:`write_pair_fmu` runs ``fmucontainer`` on it (PyPI
-``fmu-manipulation-toolbox``; its runtime is C), giving one FMI 2.0
-co-simulation FMU with no inputs.
+:func:`write_pair_fmu` turns a :class:`~towfmu.system.SystemDescription` (for a scenario:
+``system.towing_pair``; any system of towfmu's FMUs: N instances, any connections) into one
+FMI 2.0 co-simulation FMU with no inputs:
 
-How the container steps (its default, "parallel" scheduling): before each
-internal step it sets every embedded FMU's inputs from the outputs it read
-after the previous step (after initialisation for the first), steps all the
-FMUs, then reads all their outputs. That is towfmu's ``Jacobi`` master
-(outputs one step late), with one difference at the start: the container never
-exchanges during initialisation, so the feedthrough FMUs (towline, controller)
-would compute their first outputs from their inputs' default values. The
-description therefore also gives those inputs start values: the initial values
-of the outputs that feed them (the hulls' ``*_start`` parameters), which is
-what ``Jacobi(initial_propagation=True)`` sets them to. With that the
-container's samples are towfmu's ``Jacobi(initial_propagation=True)`` samples,
-bit for bit (tests/test_pair_fmu.py).
+- ``resources/<FMU>/``: each component FMU, unzipped (one copy per FMU however many instances);
+- ``binaries/linux64/<id>.so``: towfmu's container runtime (towfmu/fmu/sources/towfmu_container.c,
+  written for towfmu from the FMI 2.0 headers), compiled by :mod:`towfmu.fmu.toolchain` (zig for
+  glibc 2.17, else this machine's cc), stripped, exporting the fmi2 functions only. It dlopens each
+  component's linux64 binary and steps them;
+- ``resources/towfmu_container.txt``: what it steps (:func:`container_plan`): the instances, the
+  connections as value references, every parameter of every instance, the exposed parameters
+  fanned out to the (instance, parameter) pairs they set, the exposed outputs, the exchange order;
+- a model description of its own: the exposed parameters (:data:`PAIR_PARAMETERS` for the towing
+  pair: tension, length, attachments, gains, rudder limit, initial offsets, the scenario's values
+  as start values; ``<instance>.<parameter>`` for every parameter of another system) and outputs
+  (the recorded signals y1, y2, psi1, psi2, v1, v2, r1, r2, delta, gamma and the guards' variables),
+  with the component FMUs' units; author, licence, ``documentation/index.html``, the licences.
 
-What :func:`write_pair_fmu` adds to the toolbox's FMU, to make it one to hand on:
+How it steps: as towfmu's master ``Jacobi(initial_propagation=True)``, from the same exchange plan
+(:class:`towfmu.master.coupling.Coupling`, built here on the model descriptions alone). At
+fmi2ExitInitializationMode the initial exchange: the dynamic instances' outputs are read, the
+feedthrough ones (towline, controller) evaluated in topological order, the dynamic ones' inputs
+set; then every internal step of dt: all instances step, all outputs are read, all inputs set. Its
+samples are towfmu's ``Jacobi(initial_propagation=True)`` samples, bit for bit
+(tests/test_pair_fmu.py). A communication step h of the host is n whole internal steps and, if h
+is not a whole number of them, one last step of the remainder, so the outputs are right at every
+communication point the host chooses (``canHandleVariableCommunicationStepSize="true"``; the
+DefaultExperiment stepSize is dt). A doStep at a time other than the container's is refused.
 
-- the scenario's parameters at the container level (:data:`PAIR_PARAMETERS`: tension, length,
-  attachments, gains, rudder limit, initial offsets; a quantity held by two FMUs, the towline's
-  attachment points, is one parameter set in both), with the scenario's values as start values;
-- units on every Real (the embedded FMUs' own) and their UnitDefinitions; author, licence,
-  version and generationTool; ``documentation/index.html`` and ``documentation/licenses/``
-  (towfmu's, pythonfmu's, fmu-manipulation-toolbox's);
-- towfmu's front binary (towfmu/fmu/sources/towfmu_pair.c) before the toolbox's runtime, which
-  refuses a doStep that is not a whole number of internal steps (the runtime would return the
-  outputs of its last internal point: stale values), and hands the runtime's start-up notes to
-  the host as information, not errors. The model description says
-  ``canHandleVariableCommunicationStepSize="false"`` and gives the internal step as
-  DefaultExperiment stepSize.
-
-The container's linux64 runtime is fmu-manipulation-toolbox's prebuilt binary: it needs
-GLIBC_2.34 (dlopen, pthread_create moved into libc); towfmu strips it but cannot rebuild it.
-On an older Linux the front says so at fmi2Instantiate; the .ssp of the four FMUs runs there.
+Every native part needs glibc 2.17 at most (manylinux2014, tests/test_fmu_portability.py).
 """
 
 from __future__ import annotations
 
-import json
-import logging
+import hashlib
+import html
 import shutil
 import tempfile
+import uuid
+import zipfile
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional, Tuple
+from typing import Dict, List, Mapping, Optional, Tuple
+from xml.dom import minidom
+from xml.etree import ElementTree as ET
 
 from towfmu._version import __version__
 from towfmu.errors import TowfmuError
-from towfmu.fmu.catalog import FMUS, SOURCES_DIR, fmu_path
+from towfmu.fmu.catalog import SOURCES_DIR, fmu_path
 from towfmu.physics.descriptions import UNIT_DEFINITIONS
-from towfmu.system import SystemDescription
+from towfmu.system import PAIR_INSTANCES, SystemDescription
 
 #: The container's parameters: exposed name -> the (instance, parameter) pairs it sets. One physical
 #: quantity held by two FMUs (the towline's attachment points) is one parameter.
@@ -78,22 +73,14 @@ PAIR_PARAMETERS: Dict[str, Tuple[Tuple[str, str], ...]] = {
     "v2_start": (("trailing", "v_start"),),
     "r2_start": (("trailing", "r_start"),),
 }
-FRONT_SOURCE = SOURCES_DIR / "towfmu_pair.c"
-CONTAINER_SUFFIX = "_container.so"  # the toolbox's runtime, behind towfmu's front
+CONTAINER_SOURCE = SOURCES_DIR / "towfmu_container.c"
+FMI_HEADERS = SOURCES_DIR.parent / "native" / "fmi"
+DATA_MEMBER = "resources/towfmu_container.txt"
 AUTHOR = "towfmu developers"
 
 
 class PairFmuError(TowfmuError):
-    """The pair FMU cannot be made (the toolbox missing or failing, a system it cannot express)."""
-
-
-def _fmu_file(system: SystemDescription, instance: str) -> str:
-    return f"{system.components[instance].fmu}.fmu"
-
-
-def _initial_output(system: SystemDescription, instance: str, variable: str) -> Optional[float]:
-    """The value an output has after initialisation if it follows a parameter <variable>_start, else None."""
-    return system.components[instance].parameters.get(f"{variable}_start")
+    """The whole-tow FMU cannot be made (an FMU missing, no C compiler, a system it cannot express)."""
 
 
 def pair_outputs(system: SystemDescription) -> Dict[str, tuple]:
@@ -105,113 +92,242 @@ def pair_outputs(system: SystemDescription) -> Dict[str, tuple]:
     return outputs
 
 
-def container_description(system: SystemDescription, step_size: float, name: str) -> dict:
-    """The toolbox's JSON container description of system (one instance per FMU),
-    stepping with step_size [L/U] inside; name: the container FMU's file name (X.fmu)."""
-    system.validate()
-    files = [_fmu_file(system, inst) for inst in system.components]
-    if len(set(files)) != len(files):
-        raise PairFmuError("each FMU can be one instance only in a pair FMU")
-    feeds = {c.target: c.source for c in system.connections}
-    start: List[list] = []
-    for inst, comp in system.components.items():
-        for param, value in comp.parameters.items():
-            start.append([_fmu_file(system, inst), param, repr(float(value))])
-    for (t_inst, t_var), (s_inst, s_var) in feeds.items():
-        value = _initial_output(system, s_inst, s_var)
-        if value is not None:  # the initial exchange the container does not make
-            start.append([_fmu_file(system, t_inst), t_var, repr(float(value))])
-    parameters = [
-        [name, _fmu_file(system, inst), param]
-        for name, ports in PAIR_PARAMETERS.items()
-        for inst, param in ports
-        if inst in system.components and param in system.components[inst].parameters
-    ]
-    return {
-        "name": name,
-        "step_size": step_size,
-        "mt": False,
-        "profiling": False,
-        "sequential": False,
-        "auto_link": False,
-        "auto_input": False,
-        "auto_output": False,
-        "auto_parameter": False,
-        "auto_local": False,
-        "fmu": files,
-        "link": [[_fmu_file(system, s[0]), s[1], _fmu_file(system, t[0]), t[1]] for t, s in feeds.items()],
-        "input": parameters,
-        "output": [[_fmu_file(system, i), v, exposed] for exposed, (i, v) in pair_outputs(system).items()],
-        "start": start,
-    }
+def _has(system: SystemDescription, port: Tuple[str, str]) -> bool:
+    return port[0] in system.components and port[1] in system.components[port[0]].parameters
 
 
 def pair_parameters(system: SystemDescription) -> Dict[str, Tuple[Tuple[str, str], ...]]:
-    """The container's parameters for system: exposed name -> the (instance, parameter) pairs it sets."""
+    """The container's parameters for system: exposed name -> the (instance, parameter) pairs it
+    sets: :data:`PAIR_PARAMETERS` for the towing pair, every ``<instance>.<parameter>`` otherwise."""
+    if not set(PAIR_INSTANCES) <= set(system.components):
+        return {f"{inst}.{p}": ((inst, p),) for inst, comp in system.components.items() for p in comp.parameters}
     return {
-        name: tuple(p for p in ports if p[0] in system.components and p[1] in system.components[p[0]].parameters)
+        name: tuple(p for p in ports if _has(system, p))
         for name, ports in PAIR_PARAMETERS.items()
-        if any(p[0] in system.components and p[1] in system.components[p[0]].parameters for p in ports)
+        if any(_has(system, p) for p in ports)
     }
 
 
-def _spec(system: SystemDescription, instance: str, variable: str):
-    """The VariableSpec of an embedded FMU's variable (its unit and meaning)."""
-    specs = {v.name: v for v in FMUS[system.components[instance].fmu].component().variables()}
-    return specs[variable]
+class _Described:
+    """An FMU known by its model description only, as the exchange plan
+    (:class:`towfmu.master.coupling.Coupling`) reads an instance: variables, info(), port()."""
+
+    def __init__(self, md) -> None:
+        from towfmu.master.fmu_instance import VariableInfo
+
+        deps = {
+            u.variable.name: None if u.dependencies is None else tuple(v.name for v in u.dependencies if v.causality == "input")
+            for u in md.outputs
+        }
+        rate_of = {v.derivative.name: v.name for v in md.modelVariables if v.derivative is not None}
+        self.md = md
+        self.variables = {
+            v.name: VariableInfo(v.name, v.valueReference, v.type, v.causality, deps.get(v.name), rate_of.get(v.name))
+            for v in md.modelVariables
+        }
+        self.units = {v.name: v.unit for v in md.modelVariables}
+        self.descriptions = {v.name: v.description or "" for v in md.modelVariables}
+
+    def info(self, name: str):
+        if name not in self.variables:
+            raise PairFmuError(f"{self.md.modelName} has no variable {name!r}")
+        return self.variables[name]
+
+    def port(self, names):
+        from towfmu.master.fmu_instance import Port
+
+        return Port(names, [self.info(n).value_reference for n in names])
 
 
-def _front(work: Path) -> Tuple[Optional[Path], str]:
-    """towfmu's front binary (towfmu_pair.c) compiled into work, or (None, why not)."""
+@dataclass(frozen=True)
+class ContainerPlan:
+    """What the container runs: text (resources/towfmu_container.txt), guid, the component FMU
+    files by folder, the exposed parameters [(name, unit, start, ports, description)] and outputs
+    [(name, unit, (instance, variable), description)]."""
+
+    text: str
+    guid: str
+    folders: Mapping[str, Path]
+    parameters: List[tuple]
+    outputs: List[tuple]
+    instances: int
+
+
+def _token(what: str, value: str) -> str:
+    if not value or any(c.isspace() for c in value):
+        raise PairFmuError(f"{what} {value!r}: the container needs names without spaces")
+    return value
+
+
+def container_plan(system: SystemDescription, step_size: float, fmu_dir: Optional[Path] = None) -> ContainerPlan:
+    """The container's plan for system (its FMUs in fmu_dir, default towfmu's fmus/), stepping with
+    step_size [s] inside: the data file its runtime reads (see towfmu_container.c)."""
+    from fmpy import read_model_description
+
+    from towfmu.master.coupling import Coupling
+
+    try:
+        system.validate()
+    except ValueError as exc:
+        raise PairFmuError(str(exc)) from None
+    if not step_size > 0:
+        raise PairFmuError(f"step_size: must be > 0, not {step_size}")
+    folders: Dict[str, Path] = {}
+    described: Dict[str, _Described] = {}
+    by_fmu: Dict[str, _Described] = {}
+    for inst, comp in system.components.items():
+        source = fmu_path(comp.fmu, fmu_dir)
+        if not source.exists():
+            raise PairFmuError(f"no {source.name} in {source.parent}: run python build_fmus.py")
+        if comp.fmu not in by_fmu:
+            by_fmu[comp.fmu] = _Described(read_model_description(str(source)))
+            folders[_token("FMU", comp.fmu)] = source
+        described[_token("instance", inst)] = by_fmu[comp.fmu]
+    plan = Coupling(system, described)  # the master's: what is read, the feedthrough order
+    index = {inst: i for i, inst in enumerate(system.components)}
+    lib = {fmu: k for k, fmu in enumerate(folders)}
+    lines = ["step " + repr(float(step_size))]
+    lines += [f"fmu {k} {by_fmu[fmu].md.coSimulation.modelIdentifier} {fmu}" for fmu, k in lib.items()]
+    for inst, comp in system.components.items():
+        d = described[inst]
+        lines.append(f"instance {index[inst]} {inst} {lib[comp.fmu]} {_token('GUID', d.md.guid)}")
+        for name, value in comp.parameters.items():
+            lines.append(f"start {index[inst]} {d.info(name).value_reference} {float(value)!r}")
+        for name in plan.nodes[inst].outputs.names:
+            lines.append(f"read {index[inst]} {d.info(name).value_reference}")
+    for c in system.connections:  # grouped by target in connection order, as the master's input ports
+        (s_inst, s_var), (t_inst, t_var) = c.source, c.target
+        slot = plan.nodes[s_inst].outputs.names.index(s_var)
+        lines.append(f"link {index[t_inst]} {described[t_inst].info(t_var).value_reference} {index[s_inst]} {slot}")
+    lines += [f"dynamic {index[n.name]}" for n in plan.dynamic]
+    lines += [f"feedthrough {index[n.name]}" for n in plan.feedthrough]
+    parameters, outputs = [], []
+    for cvr, (name, ports) in enumerate(pair_parameters(system).items()):
+        inst, var = ports[0]
+        value = float(system.components[inst].parameters[var])
+        fan = " ".join(f"{index[i]} {described[i].info(v).value_reference}" for i, v in ports)
+        lines.append(f"parameter {cvr} {value!r} {len(ports)} {fan}")
+        d = described[inst]
+        parameters.append((_token("parameter", name), d.units.get(var), value, ports, d.descriptions.get(var, "")))
+    for cvr, (name, (inst, var)) in enumerate(pair_outputs(system).items(), start=len(parameters)):
+        lines.append(f"output {cvr} {index[inst]} {plan.nodes[inst].outputs.names.index(var)}")
+        d = described[inst]
+        outputs.append((_token("output", name), d.units.get(var), (inst, var), d.descriptions.get(var, "")))
+    body = "\n".join(lines)
+    guid = "{" + str(uuid.UUID(bytes=hashlib.sha256(body.encode()).digest()[:16], version=4)) + "}"
+    text = f"towfmu-container 1\nguid {guid}\n{body}\nend\n"
+    return ContainerPlan(text, guid, folders, parameters, outputs, len(system.components))
+
+
+def compile_runtime(out: Path) -> Path:
+    """The container runtime compiled to out (towfmu.fmu.toolchain: zig for glibc 2.17, else cc)."""
     from towfmu.fmu.toolchain import toolchain
 
     chain = toolchain()
     if chain is None or not chain.cc:
-        return None, "no C compiler"
-    out = work / "towfmu_pair.so"
-    code, messages = chain.compile("c", [FRONT_SOURCE], out, ["-lm"])
-    return (out, "") if code == 0 else (None, messages)
+        raise PairFmuError("no C compiler for the container runtime: pip install ziglang (towfmu[build]), or install cc")
+    code, messages = chain.compile("c", [CONTAINER_SOURCE], out, [f"-I{FMI_HEADERS}", "-lm"])
+    if code != 0:
+        raise PairFmuError(f"compiling the container runtime failed ({chain.name}): {messages}")
+    return out
 
 
-def _toolbox_license() -> bytes:
-    from importlib.metadata import distribution
+def _model_description(plan: ContainerPlan, system: SystemDescription, step_size: float, identifier: str,
+                       stop_time: Optional[float]) -> bytes:  # fmt: skip
+    """The container's modelDescription.xml: parameters then outputs, with units."""
+    from towfmu.fmu.build import generation_tool
 
-    dist = distribution("fmu_manipulation_toolbox")
-    for f in dist.files or []:
-        if "licen" in str(f).lower() and not str(f).endswith(".py"):
-            return Path(dist.locate_file(f)).read_bytes()
-    return b"fmu-manipulation-toolbox: BSD 2-Clause License, Copyright (c) Renault SAS\n"
+    root = ET.Element(
+        "fmiModelDescription",
+        {
+            "fmiVersion": "2.0",
+            "modelName": identifier,
+            "guid": plan.guid,
+            "description": f"{system.name}: {plan.instances} FMUs of towfmu in one (towfmu's container, internal "
+            f"step {step_size:g} s)",
+            "author": AUTHOR,
+            "version": __version__,
+            "copyright": "towfmu developers; pythonfmu: NTNU, Safran SA",
+            "license": "MIT (towfmu, pythonfmu): documentation/licenses/",
+            "generationTool": f"{generation_tool()} export-pair (towfmu's container runtime)",
+            "variableNamingConvention": "flat",
+            "numberOfEventIndicators": "0",
+        },
+    )
+    ET.SubElement(
+        root,
+        "CoSimulation",
+        {
+            "modelIdentifier": identifier,
+            "needsExecutionTool": "true",  # the FMUs inside run Python (each loads it; see their documentation)
+            "canHandleVariableCommunicationStepSize": "true",
+            "canBeInstantiatedOnlyOncePerProcess": "false",
+            "canGetAndSetFMUstate": "false",
+            "canSerializeFMUstate": "false",
+            "providesDirectionalDerivative": "false",
+        },
+    )
+    used = [u for u in dict.fromkeys(p[1] for p in plan.parameters + plan.outputs) if u]
+    missing = [u for u in used if u not in UNIT_DEFINITIONS]
+    if missing:
+        raise PairFmuError(f"units {missing} are not in towfmu's unit definitions")
+    if used:
+        units = ET.SubElement(root, "UnitDefinitions")
+        for unit in used:
+            element = ET.SubElement(units, "Unit", {"name": unit})
+            ET.SubElement(element, "BaseUnit", {k: str(v) for k, v in UNIT_DEFINITIONS[unit].items()})
+    experiment = {"startTime": "0", "stepSize": str(step_size)}
+    if stop_time is not None:
+        experiment["stopTime"] = repr(float(stop_time))
+    ET.SubElement(root, "DefaultExperiment", experiment)
+    variables = ET.SubElement(root, "ModelVariables")
+    vr = 0
+    for name, unit, start, ports, text in plan.parameters:
+        sets = ", ".join(f"{i}.{v}" for i, v in ports)
+        sv = ET.SubElement(
+            variables,
+            "ScalarVariable",
+            {"name": name, "valueReference": str(vr), "description": f"{text} (sets {sets})".strip(),
+             "causality": "parameter", "variability": "fixed", "initial": "exact"},
+        )  # fmt: skip
+        ET.SubElement(sv, "Real", {**({"unit": unit} if unit else {}), "start": repr(float(start))})
+        vr += 1
+    first_output = vr
+    for name, unit, (inst, var), text in plan.outputs:
+        sv = ET.SubElement(
+            variables,
+            "ScalarVariable",
+            {"name": name, "valueReference": str(vr), "description": f"{text} ({inst}.{var})".strip(),
+             "causality": "output", "variability": "continuous", "initial": "calculated"},
+        )  # fmt: skip
+        ET.SubElement(sv, "Real", {"unit": unit} if unit else {})
+        vr += 1
+    structure = ET.SubElement(root, "ModelStructure")
+    if plan.outputs:
+        outs = ET.SubElement(structure, "Outputs")
+        init = ET.SubElement(structure, "InitialUnknowns")
+        for k in range(len(plan.outputs)):
+            index = str(first_output + k + 1)  # 1-based
+            ET.SubElement(outs, "Unknown", {"index": index, "dependencies": ""})  # no inputs
+            ET.SubElement(init, "Unknown", {"index": index})
+    text = ET.tostring(root, encoding="unicode")
+    return minidom.parseString(text).toprettyxml(indent="  ", encoding="UTF-8")
 
 
-def _pair_documentation(system: SystemDescription, step_size: float, name: str, front: bool) -> str:
-    """documentation/index.html of the pair FMU: what it is, its parameters and outputs with units, how it steps."""
-    import html
+def _documentation(plan: ContainerPlan, system: SystemDescription, step_size: float, name: str) -> str:
+    """documentation/index.html: what it is, its parameters and outputs with units, how it steps."""
 
     def table(header, rows):
         head = "".join(f"<th>{html.escape(h)}</th>" for h in header)
         body = "\n".join("<tr>" + "".join(f"<td>{html.escape(str(c))}</td>" for c in r) + "</tr>" for r in rows)
         return f"<table>\n<tr>{head}</tr>\n{body}\n</table>"
 
-    params = []
-    for exposed, ports in pair_parameters(system).items():
-        inst, var = ports[0]
-        spec = _spec(system, inst, var)
-        value = system.components[inst].parameters[var]
-        params.append(
-            (exposed, spec.unit, repr(float(value)), ", ".join(f"{i}.{v}" for i, v in ports), spec.description)
-        )
-    outputs = []
-    for exposed, (inst, var) in pair_outputs(system).items():
-        spec = _spec(system, inst, var)
-        outputs.append((exposed, spec.unit, f"{inst}.{var}", spec.description))
-    stepping = (
-        f"The container steps the four FMUs with its internal step of {step_size:g} s (DefaultExperiment "
-        "stepSize); a host's communication step must be a whole number of internal steps: any other is refused "
-        "with fmi2Error (canHandleVariableCommunicationStepSize is false)."
-        if front
-        else f"The container steps the four FMUs with its internal step of {step_size:g} s; use that step: "
-        "between its internal points it returns the outputs of the last one."
-    )
+    params = [
+        (n, unit or "", repr(float(start)), ", ".join(f"{i}.{v}" for i, v in ports), text)
+        for n, unit, start, ports, text in plan.parameters
+    ]
+    outputs = [(n, unit or "", f"{i}.{v}", text) for n, unit, (i, v), text in plan.outputs]
+    instances = ", ".join(f"{inst} ({comp.fmu})" for inst, comp in system.components.items())
     return "\n".join(
         [
             "<!DOCTYPE html>",
@@ -221,13 +337,19 @@ def _pair_documentation(system: SystemDescription, step_size: float, name: str, 
             "table{border-collapse:collapse}td,th{border:1px solid #999;padding:2px 6px;text-align:left}</style>",
             "</head><body>",
             f"<h1>{html.escape(name)}</h1>",
-            "<p>The whole towing pair of towfmu as one FMI 2.0 co-simulation FMU: the leading hull, the trailing "
-            "hull, the towline and the controller (towfmu's four FMUs, inside, with their own documentation), "
-            "connected as in the scenario's .ssp, in an fmu-manipulation-toolbox container. It has no inputs.</p>",
+            f"<p>The whole tow of towfmu's scenario {html.escape(system.name)} as one FMI 2.0 co-simulation FMU: "
+            f"{plan.instances} instances of towfmu's FMUs ({html.escape(instances)}), inside under resources/ with "
+            "their own documentation, connected as in the scenario's .ssp and run by towfmu's container runtime. "
+            "It has no inputs.</p>",
             "<h2>Stepping</h2>",
-            f"<p>{html.escape(stepping)} Inside, every FMU steps on the outputs the others gave after the previous "
-            "internal step (towfmu's master Jacobi with the initial exchange): the samples are towfmu's "
-            "Jacobi(initial_propagation=True) ones, bit for bit.</p>",
+            f"<p>Inside, the FMUs step with an internal step of {step_size:g} s (the DefaultExperiment stepSize) as "
+            "towfmu's master Jacobi with the initial exchange: every FMU steps on the outputs the others gave after "
+            "the previous internal step; with that communication step the samples are towfmu's "
+            "Jacobi(initial_propagation=True) ones, bit for bit. A communication step of any other length is made "
+            "of whole internal steps and one last step of the remainder, so the outputs are right at every "
+            "communication point (canHandleVariableCommunicationStepSize is true). A doStep must start where the "
+            "previous one ended. An FMU inside that cannot complete a step (the towline past 90 degrees: "
+            "fmi2Discard) makes the container's step fail with that status, the instance named in the log.</p>",
             "<h2>Parameters</h2>",
             "<p>Set them before fmi2ExitInitializationMode. Units are SI as declared; the start values are the "
             "scenario's.</p>",
@@ -235,149 +357,73 @@ def _pair_documentation(system: SystemDescription, step_size: float, name: str, 
             "<h2>Outputs</h2>",
             table(["name", "unit", "from", "meaning"], outputs),
             "<h2>Host requirements</h2>",
-            "<p>Linux x86-64 with glibc 2.34 or later (the container runtime is fmu-manipulation-toolbox's "
-            "prebuilt binary; the four FMUs inside need only glibc 2.17), and a shared CPython 3.10 or later: "
-            "each FMU inside loads it itself (see its documentation). On Windows the container's win64 binary "
-            "and the FMUs' python3.dll (a CPython 3.10 or later on PATH).</p>",
+            "<p>Linux x86-64 with glibc 2.17 or later (manylinux2014: RHEL 7 and later, Ubuntu 14.04 and later): "
+            "the container runtime (binaries/linux64) and the FMUs inside need no newer symbol version; and a "
+            "shared CPython 3.10 or later, which each FMU inside loads itself (see its documentation). The "
+            "container has a linux64 binary only: on Windows run the scenario's .ssp of the FMUs instead.</p>",
             "<h2>Licences</h2>",
-            "<p>towfmu (MIT), pythonfmu (MIT) and fmu-manipulation-toolbox (BSD 2-Clause): "
-            "documentation/licenses/.</p>",
+            "<p>towfmu (MIT; the container runtime is towfmu's) and pythonfmu (MIT): documentation/licenses/.</p>",
             "</body></html>",
             "",
         ]
     )
 
 
-def _finish(path: Path, system: SystemDescription, step_size: float, work: Path) -> None:
-    """Make the toolbox's FMU at path one to hand on (see the module docstring)."""
-    import shutil as _shutil
-    import subprocess
-    import zipfile
-    from xml.etree import ElementTree as ET
+def _member(name: str, data: bytes, executable: bool = False) -> Tuple[zipfile.ZipInfo, bytes]:
+    info = zipfile.ZipInfo(name, date_time=(2000, 1, 1, 0, 0, 0))
+    info.external_attr = (0o755 if executable else 0o644) << 16
+    info.compress_type = zipfile.ZIP_DEFLATED
+    return info, data
 
+
+def write_pair_fmu(
+    system: SystemDescription,
+    step_size: float,
+    out: Path,
+    fmu_dir: Optional[Path] = None,
+    stop_time: Optional[float] = None,
+) -> Path:
+    """Write the whole-tow FMU of system to out (a path ending in .fmu), from the FMUs in
+    fmu_dir (default: towfmu's fmus/); the container's internal step is step_size [s];
+    stop_time [s], if given, goes into its DefaultExperiment."""
     from towfmu.fmu.build import LICENSES
 
-    identifier = path.stem
-    binary = f"binaries/linux64/{identifier}.so"
-    front, _why = _front(work)
-    with zipfile.ZipFile(path) as z:
-        members = {i.filename: (i, z.read(i.filename)) for i in z.infolist()}
-    root = ET.fromstring(members["modelDescription.xml"][1])
-    from importlib.metadata import version
-
-    root.set("author", AUTHOR)
-    root.set("license", "MIT (towfmu, pythonfmu); the container runtime: BSD 2-Clause (fmu-manipulation-toolbox)")
-    root.set("copyright", "towfmu developers; pythonfmu: NTNU, Safran SA; fmu-manipulation-toolbox: Renault SAS")
-    root.set("version", __version__)
-    root.set(
-        "generationTool",
-        f"towfmu {__version__} export-pair (fmu-manipulation-toolbox {version('fmu_manipulation_toolbox')})",
-    )
-    root.set("description", f"The towing pair of towfmu (4 FMUs in one), internal step {step_size:g} s")
-    cosim = root.find("CoSimulation")
-    cosim.set("canHandleVariableCommunicationStepSize", "false")
-    units = {}
-    for exposed, ports in pair_parameters(system).items():
-        inst, var = ports[0]
-        units[exposed] = (_spec(system, inst, var).unit, repr(float(system.components[inst].parameters[var])))
-    for exposed, (inst, var) in pair_outputs(system).items():
-        units[exposed] = (_spec(system, inst, var).unit, None)
-    by_fmu = {c.fmu.lower(): inst for inst, c in system.components.items()}
-    for sv in root.find("ModelVariables"):
-        real = sv.find("Real")
-        name = sv.get("name")
-        if real is None or name == "time":
-            continue
-        unit, start = units.get(name, (None, None))
-        if unit is None and "." in name:  # a local: <fmu identifier, lower case>.<variable>
-            fmu, var = name.split(".", 1)
-            if fmu in by_fmu:
-                unit = _spec(system, by_fmu[fmu], var).unit
-        if unit is not None:
-            real.set("unit", unit)
-        if start is not None and sv.get("causality") == "parameter":
-            real.set("start", start)
-    used = {r.get("unit") for r in root.iter("Real") if r.get("unit")}
-    definitions = ET.Element("UnitDefinitions")
-    for unit, exponents in UNIT_DEFINITIONS.items():
-        if unit in used:
-            element = ET.SubElement(definitions, "Unit", {"name": unit})
-            ET.SubElement(element, "BaseUnit", {k: str(v) for k, v in exponents.items()})
-    root.insert(list(root).index(cosim) + 1, definitions)
-    extra = {
-        "documentation/index.html": _pair_documentation(system, step_size, identifier, front is not None).encode(),
-        "documentation/licenses/fmu-manipulation-toolbox-LICENSE.txt": _toolbox_license(),
-        **{member: source.read_bytes() for member, source in LICENSES.items()},
-    }
-    runtime = members[binary][1]
-    if _shutil.which("strip"):
-        raw = work / "container.so"
-        raw.write_bytes(runtime)
-        if subprocess.run(["strip", "--strip-unneeded", str(raw)], capture_output=True).returncode == 0:
-            runtime = raw.read_bytes()
-    if front is not None:
-        extra[f"binaries/linux64/{identifier}{CONTAINER_SUFFIX}"] = runtime
-        runtime = front.read_bytes()
-    tmp = path.with_suffix(".tmp")
-    with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as dst:
-        for filename, (info, data) in members.items():
-            if filename == "modelDescription.xml":
-                data = ET.tostring(root, encoding="UTF-8", xml_declaration=True)
-            elif filename == binary:
-                data = runtime
-            dst.writestr(info, data)
-        for filename, data in extra.items():
-            info = zipfile.ZipInfo(filename, date_time=(2000, 1, 1, 0, 0, 0))
-            info.external_attr = (0o755 if filename.endswith(".so") else 0o644) << 16
-            info.compress_type = zipfile.ZIP_DEFLATED
-            dst.writestr(info, data)
-    tmp.replace(path)
-
-
-def _toolbox():
-    try:
-        from fmu_manipulation_toolbox.assembly import Assembly, AssemblyError
-    except ImportError as exc:
-        raise PairFmuError(
-            f"fmu-manipulation-toolbox is not installed ({exc}): pip install fmu-manipulation-toolbox"
-        ) from None
-    return Assembly, AssemblyError
-
-
-def write_pair_fmu(system: SystemDescription, step_size: float, out: Path, fmu_dir: Optional[Path] = None) -> Path:
-    """Write the container FMU of system to out (a path ending in .fmu), from the FMUs in
-    fmu_dir (default: towfmu's fmus/); the container's internal step is step_size [L/U]."""
-    Assembly, AssemblyError = _toolbox()
     out = Path(out)
     if out.suffix != ".fmu":
         raise PairFmuError(f"out: {out} does not end in .fmu")
+    identifier = out.stem
+    if not identifier.isidentifier():
+        raise PairFmuError(f"out: {out.name}: the model identifier {identifier!r} must be a C identifier")
+    plan = container_plan(system, step_size, fmu_dir)
     with tempfile.TemporaryDirectory(prefix="towfmu_pair_") as tmp:
         work = Path(tmp)
-        for comp in system.components.values():
-            source = fmu_path(comp.fmu, fmu_dir)
-            if not source.exists():
-                raise PairFmuError(f"no {source.name} in {source.parent}: run python build_fmus.py")
-            shutil.copy2(source, work / source.name)
-        description = work / f"{out.stem}.json"
-        description.write_text(json.dumps(container_description(system, step_size, out.name), indent=2))
-        quiet = logging.getLogger("fmu_manipulation_toolbox")
-        level = quiet.level
-        quiet.setLevel(logging.ERROR)
-        try:
-            Assembly(description.name, fmu_directory=work).make_fmu()
-        except (AssemblyError, Exception) as exc:  # the toolbox raises its own and plain errors
-            raise PairFmuError(f"fmucontainer failed on {description.name}: {exc}") from exc
-        finally:
-            quiet.setLevel(level)
-        _finish(work / out.name, system, step_size, work)
+        runtime = compile_runtime(work / f"{identifier}.so").read_bytes()
+        members = [
+            _member("modelDescription.xml", _model_description(plan, system, step_size, identifier, stop_time)),
+            _member(f"binaries/linux64/{identifier}.so", runtime, executable=True),
+            _member(DATA_MEMBER, plan.text.encode()),
+            _member("documentation/index.html", _documentation(plan, system, step_size, identifier).encode()),
+            *(_member(m, p.read_bytes()) for m, p in LICENSES.items()),
+        ]
+        for folder, source in plan.folders.items():
+            with zipfile.ZipFile(source) as z:
+                for item in z.infolist():
+                    if item.is_dir():
+                        continue
+                    executable = item.filename.endswith((".so", ".dll")) or bool((item.external_attr >> 16) & 0o111)
+                    members.append(_member(f"resources/{folder}/{item.filename}", z.read(item), executable))
+        tmp_out = work / out.name
+        with zipfile.ZipFile(tmp_out, "w", zipfile.ZIP_DEFLATED) as dst:
+            for info, data in members:
+                dst.writestr(info, data)
         out.parent.mkdir(parents=True, exist_ok=True)
-        shutil.move(str(work / out.name), out)
+        shutil.move(str(tmp_out), out)
     return out
 
 
 def write_scenario_pair_fmus(scenarios: List[Path], fmu_dir: Path, out_dir: Path) -> List[tuple]:
     """<out_dir>/<scenario>_pair.fmu for each scenario file, unless it is newer than
-    the scenario, the four FMUs and this module; [(path, written)]."""
+    the scenario, the FMUs inside, the container runtime and this module; [(path, written)]."""
     from towfmu.scenario import load_scenario
     from towfmu.system import towing_pair
 
@@ -389,12 +435,12 @@ def write_scenario_pair_fmus(scenarios: List[Path], fmu_dir: Path, out_dir: Path
         inputs = [
             Path(path),
             Path(__file__),
-            FRONT_SOURCE,
+            CONTAINER_SOURCE,
             *(fmu_path(c.fmu, fmu_dir) for c in system.components.values()),
         ]
         if out.exists() and all(out.stat().st_mtime >= p.stat().st_mtime for p in inputs):
             results.append((out, False))
             continue
-        write_pair_fmu(system, scenario.simulation.step_size, out, fmu_dir)
+        write_pair_fmu(system, scenario.simulation.step_size, out, fmu_dir, scenario.simulation.stop_time)
         results.append((out, True))
     return results
