@@ -1,20 +1,25 @@
-"""The whole tow as one FMU (towfmu.ssp.pair_fmu): an FMU Manipulation Toolbox container of the four FMUs.
+"""The whole tow as one FMU (towfmu.ssp.pair_fmu): the FMUs in towfmu's own container runtime.
 
 Checked against towfmu's own master: fmpy.simulate_fmu on the pair FMU gives
 towfmu's Jacobi(initial_propagation=True) samples bit for bit (the container
 steps all FMUs on the outputs read after the previous step), from rest and from
-a turned start, and with its parameters set at the container level (initial
+a turned start, with its parameters set at the container level (initial
 offsets, length, tension, attachments, gains) as the same changes to the system
-give; Jacobi without the initial propagation and the default second-order master
-do not agree, so the comparison can fail. The FMU carries units, licences,
-author, documentation; it logs no error at instantiation and refuses a step that
-is not a whole number of its internal steps.
+give, and for a system of five instances (two of one FMU); Jacobi without the
+initial propagation and the default second-order master do not agree, so the
+comparison can fail. A communication step that is not a whole number of
+internal steps is whole steps and the remainder (the same as stepping them one
+by one, and close to the master on a fine grid); a step at another time is
+refused. The FMU carries units, licences, author, documentation; it logs no
+error at instantiation, instantiates to NULL with one line when an FMU inside
+fails, and resets, terminates and frees cleanly (no growth over cycles).
 """
 
 from __future__ import annotations
 
 import dataclasses
-import json
+import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -27,16 +32,19 @@ from raw_host import ERROR, OK, RawFmu, Unzipped
 
 from towfmu.master import Jacobi, simulate
 from towfmu.scenario import load_scenario
-from towfmu.ssp.pair_fmu import PAIR_PARAMETERS, container_description, pair_outputs, pair_parameters, write_pair_fmu
-from towfmu.system import PAIR_CONNECTIONS, towing_pair
+from towfmu.ssp.pair_fmu import (
+    DATA_MEMBER,
+    PAIR_PARAMETERS,
+    container_plan,
+    pair_outputs,
+    pair_parameters,
+    write_pair_fmu,
+)
+from towfmu.system import PAIR_CONNECTIONS, Component, towing_pair
 
 ROOT = Path(__file__).resolve().parents[1]
 STOP, STEP = 20.0, 0.01
 REQUIRED = ("y1", "y2", "psi1", "psi2", "v1", "r1", "delta", "gamma")
-
-toolbox = pytest.importorskip(
-    "fmu_manipulation_toolbox", reason="fmu-manipulation-toolbox is not installed (pip install -e .[interop])"
-)
 
 
 def _system(psi1: float = 0.0):
@@ -55,42 +63,74 @@ def pairs(fmu_dir, tmp_path_factory):
     }
 
 
-def test_the_description_sets_every_parameter_and_wires_the_13_connections():
+def _lines(plan, key):
+    return [line.split()[1:] for line in plan.text.splitlines() if line.split()[0] == key]
+
+
+def test_the_plan_sets_every_parameter_and_wires_the_13_connections(fmu_dir):
+    from fmpy import read_model_description
+
     system = _system()
-    desc = container_description(system, STEP, "x_pair.fmu")
-    assert len(desc["link"]) == len(PAIR_CONNECTIONS) == 13
-    starts = {(f, p): v for f, p, v in desc["start"]}
-    for comp in system.components.values():
+    plan = container_plan(system, STEP, fmu_dir)
+    assert plan.text.startswith("towfmu-container 1\n") and plan.text.endswith("\nend\n")
+    instances = list(system.components)
+    vr = {
+        inst: {v.name: v.valueReference for v in read_model_description(str(plan.folders[c.fmu])).modelVariables}
+        for inst, c in system.components.items()
+    }
+    assert [line[1] for line in _lines(plan, "instance")] == instances
+    starts = {(instances[int(i)], int(v)): float(x) for i, v, x in _lines(plan, "start")}
+    for inst, comp in system.components.items():
         for name, value in comp.parameters.items():
-            assert float(starts[(f"{comp.fmu}.fmu", name)]) == value  # repr: read back bit for bit
-    # the feedthrough FMUs' inputs start where an initial exchange would put them
-    assert float(starts[("Towline.fmu", "y1")]) == system.components["leading"].parameters["y_start"]
-    assert float(starts[("Controller.fmu", "psi1")]) == system.components["leading"].parameters["psi_start"]
+            assert starts[(inst, vr[inst][name])] == value  # repr: read back bit for bit
+    reads = {}
+    for i, v in _lines(plan, "read"):
+        reads.setdefault(instances[int(i)], []).append(int(v))
+    links = {(instances[int(i)], int(v)): (instances[int(j)], reads[instances[int(j)]][int(k)])
+             for i, v, j, k in _lines(plan, "link")}  # fmt: skip
+    assert len(links) == len(PAIR_CONNECTIONS) == 13
+    for c in PAIR_CONNECTIONS:
+        (si, sv), (ti, tv) = c.source, c.target
+        assert links[(ti, vr[ti][tv])] == (si, vr[si][sv])
+    # the master's exchange plan: hulls dynamic, towline and controller feedthrough
+    assert {instances[int(i)] for (i,) in _lines(plan, "dynamic")} == {"leading", "trailing"}
+    assert {instances[int(i)] for (i,) in _lines(plan, "feedthrough")} == {"towline", "controller"}
     # the parameters at the container level: one name per quantity, fanned out where two FMUs hold it
     fanned = {}
-    for name, fmu, port in desc["input"]:
-        fanned.setdefault(name, []).append((fmu, port))
-    assert set(fanned) == set(PAIR_PARAMETERS)
-    assert fanned["attachment1"] == [("LeadingHull.fmu", "attachment"), ("Towline.fmu", "xp1")]
-    assert fanned["tension"] == [("Towline.fmu", "tension_parameter")]
-    exposed = [name for _, _, name in desc["output"]]
+    for cvr, value, n, *ports in _lines(plan, "parameter"):
+        fanned[int(cvr)] = (float(value), [(instances[int(i)], int(v)) for i, v in zip(ports[::2], ports[1::2])])
+        assert len(fanned[int(cvr)][1]) == int(n)
+    names = [p[0] for p in plan.parameters]
+    assert names == list(PAIR_PARAMETERS)
+    assert fanned[names.index("attachment1")][1] == [
+        ("leading", vr["leading"]["attachment"]),
+        ("towline", vr["towline"]["xp1"]),
+    ]
+    tension = system.components["towline"].parameters["tension_parameter"]
+    assert fanned[names.index("tension")] == (tension, [("towline", vr["towline"]["tension_parameter"])])
+    exposed = [o[0] for o in plan.outputs]
     assert set(REQUIRED) <= set(exposed) and list(pair_outputs(system)) == exposed
-    assert not any(desc[k] for k in ("auto_link", "auto_input", "auto_output", "auto_parameter", "mt"))
+    assert [int(line[0]) for line in _lines(plan, "output")] == list(range(len(names), len(names) + len(exposed)))
 
 
-def test_the_pair_fmu_holds_the_description_and_the_four_fmus(pairs):
+def test_the_pair_fmu_holds_the_runtime_the_plan_and_the_four_fmus(pairs):
     with zipfile.ZipFile(pairs[0.0]) as z:
         names = z.namelist()
         md = z.read("modelDescription.xml").decode()
+        data = z.read(DATA_MEMBER).decode()
     assert "binaries/linux64/case0_pair.so" in names
-    assert sum(n.endswith("/modelDescription.xml") for n in names) == 4  # the embedded FMUs
+    assert sum(n.endswith("/modelDescription.xml") for n in names) == 4  # the embedded FMUs, under resources/
+    assert {"LeadingHull", "TrailingHull", "Towline", "Controller"} == {
+        n.split("/")[1] for n in names if n.startswith("resources/") and n.count("/") > 1
+    }
     for signal in REQUIRED:
         assert f'name="{signal}"' in md
     assert 'causality="input"' not in md
     root = ET.fromstring(md)
+    assert root.get("guid") in data  # the runtime checks the GUID it is instantiated with
     assert root.get("author") == "towfmu developers" and "MIT" in root.get("license")
     assert root.get("generationTool").startswith("towfmu ")
-    assert root.find("CoSimulation").get("canHandleVariableCommunicationStepSize") == "false"
+    assert root.find("CoSimulation").get("canHandleVariableCommunicationStepSize") == "true"
     assert root.find("DefaultExperiment").get("stepSize") == str(STEP)
     variables = {v.get("name"): v for v in root.find("ModelVariables")}
     units = {u.get("name") for u in root.find("UnitDefinitions")}
@@ -107,9 +147,8 @@ def test_the_pair_fmu_holds_the_description_and_the_four_fmus(pairs):
         "documentation/index.html",
         "documentation/licenses/towfmu-LICENSE.txt",
         "documentation/licenses/pythonfmu-LICENSE.txt",
-        "documentation/licenses/fmu-manipulation-toolbox-LICENSE.txt",
-        "binaries/linux64/case0_pair_container.so",
     } <= set(names)
+    assert not any("toolbox" in n or n.endswith("_container.so") for n in names)
 
 
 @pytest.mark.parametrize("psi1", [0.0, 0.01], ids=["unstable", "turned"])
@@ -142,9 +181,7 @@ def test_export_pair_command_line(fmu_dir, tmp_path):
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith(f"wrote {out}") and "outputs y1, y2, psi1, psi2" in done.stdout
     with zipfile.ZipFile(out) as z:
-        description = [n for n in z.namelist() if n.endswith(".json")]
-        assert description, z.namelist()
-        assert json.loads(z.read(description[0]))["step_size"] == 0.01
+        assert "\nstep 0.01\n" in z.read(DATA_MEMBER).decode()
     for bad, message in (
         ([str(tmp_path / "nope.json")], "no such file"),
         ([str(scenario), "--out", str(tmp_path / "x.zip")], "--out:"),
@@ -187,22 +224,175 @@ def test_parameters_set_at_the_container_level_are_the_systems(pairs, fmu_dir, v
     assert max(np.max(np.abs(result[n] - unchanged.signals[n])) for n in system.signals) > 1e-6  # they mattered
 
 
-def _instance(path):
-    return RawFmu(Unzipped(path), "pair", logging_on=True)
+def _instance(path, name="pair"):
+    return RawFmu(Unzipped(path), name, logging_on=True)
 
 
-def test_no_error_is_logged_at_instantiation_and_odd_steps_are_refused(pairs):
+def _outputs(fmu, names):
+    status, values = fmu.get_real(names)
+    assert status == OK
+    return values
+
+
+def test_no_error_is_logged_at_instantiation_and_any_step_is_whole_steps_and_the_remainder(pairs, fmu_dir):
+    names = list(pair_outputs(_system()))
     fmu = _instance(pairs[0.0])
     assert fmu.initialize() == OK
     assert fmu.messages and all(status == OK for status, _, _ in fmu.messages), fmu.messages
-    assert any("Solver configure" in text for _, _, text in fmu.messages)  # the runtime's note, as information
+    assert any("towfmu container: 4 instances of 4 FMUs" in text for _, _, text in fmu.messages)
     assert fmu.step(0.0, 2 * STEP) == OK  # two internal steps
-    status, (y_two,) = fmu.get_real(["y1"])
-    assert fmu.step(2 * STEP, 1.5 * STEP) == ERROR
-    assert fmu.last[0] == ERROR and "is not a whole number of this FMU's internal steps of 0.01 s" in fmu.last[2]
+    two = _outputs(fmu, names)
+    assert fmu.step(2 * STEP, 1.5 * STEP) == OK  # one internal step and one of half
+    odd = _outputs(fmu, names)
+    assert odd != two  # not the outputs of the last internal point
+    assert fmu.step(0.5, STEP) == ERROR  # not the FMU's time (3.5 STEP)
+    assert fmu.last[0] == ERROR and "currentCommunicationPoint = 0.5 is not the FMU's time 0.035" in fmu.last[2]
     fmu.free()
-    # two internal steps in one doStep are two doSteps of one
+    # the same as stepping internal step by internal step, the remainder last
     one = _instance(pairs[0.0])
     assert one.initialize() == OK and one.step(0.0, STEP) == OK and one.step(STEP, STEP) == OK
-    assert one.get_real(["y1"]) == (OK, [y_two])
+    assert _outputs(one, names) == two
+    assert one.step(2 * STEP, STEP) == OK and one.step(3 * STEP, 1.5 * STEP - STEP) == OK  # the remainder, rounded
+    assert _outputs(one, names) == odd
     one.free()
+
+
+def test_off_grid_communication_points_are_right(pairs, fmu_dir):
+    """Host steps of 0.025 s (two internal steps of 0.01 and a half): every sample is as close to the
+    Jacobi master on a grid four times finer as the master with the internal step is (Jacobi's
+    first-order error), and closer than the value at the last internal point before it (what a
+    container that steps on its own grid only would return)."""
+    system = _system(0.01)
+    names = list(system.signals)
+    fmu = _instance(pairs[0.01])
+    h, n = 0.025, 40
+    assert fmu.initialize() == OK
+    got = [_outputs(fmu, names)]
+    for k in range(n):
+        assert fmu.step(k * h, h) == OK
+        got.append(_outputs(fmu, names))
+    fmu.free()
+    fine = simulate(system, n * h, STEP / 4, Jacobi(initial_propagation=True), 1, fmu_dir=fmu_dir)
+    coarse = simulate(system, n * h, STEP, Jacobi(initial_propagation=True), 1, fmu_dir=fmu_dir)
+    got = np.array(got)
+    stale = [int(np.floor(m * h / STEP + 1e-9)) for m in range(n + 1)]  # the last 0.01 point before t
+    for j, name in enumerate(names):
+        ref = fine.signals[name][::10]  # t = 0, 0.025, ...
+        err = np.max(np.abs(got[:, j] - ref))
+        err_stale = np.max(np.abs(coarse.signals[name][stale] - ref))
+        err_master = np.max(np.abs(coarse.signals[name][::5] - fine.signals[name][::20]))  # at t = 0.05 k
+        assert err < err_stale and err < 2 * err_master, (name, err, err_stale, err_master)
+
+
+def test_five_instances_two_of_one_fmu_are_the_masters(fmu_dir, tmp_path):
+    """Generic over the system: a fifth instance (a second LeadingHull, free, turned) beside the pair;
+    one copy of the FMU inside serves both instances."""
+    pair = _system()
+    free = Component("LeadingHull", {**pair.components["leading"].parameters, "y_start": 0.2, "r_start": 0.01})
+    system = dataclasses.replace(
+        pair, components={**pair.components, "free": free}, signals={**pair.signals, "y_free": ("free", "y")}
+    )
+    path = write_pair_fmu(system, STEP, tmp_path / "five_pair.fmu", fmu_dir)
+    with zipfile.ZipFile(path) as z:
+        assert sum(n.endswith("/modelDescription.xml") for n in z.namelist()) == 4
+    import fmpy
+
+    names = list(pair_outputs(system))
+    result = fmpy.simulate_fmu(str(path), stop_time=3.0, step_size=STEP, output_interval=STEP, output=names)
+    ours = simulate(system, 3.0, STEP, Jacobi(initial_propagation=True), 1, fmu_dir=fmu_dir)
+    for name in system.signals:
+        np.testing.assert_array_equal(result[name], ours.signals[name], err_msg=name)
+    assert abs(result["y_free"][-1] - 0.2) > 1e-3 and result["y_free"][-1] != result["y1"][-1]
+
+
+def _instantiate_messages(directory: str, md) -> tuple:
+    """(component or None, messages) of fmi2Instantiate on the unzipped FMU in directory."""
+    from fmpy.fmi2 import FMU2Slave, defaultCallbacks, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+    messages = []
+    log = fmi2CallbackLoggerTYPE(lambda env, inst, status, cat, msg: messages.append((status, msg.decode())))
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = log
+    callbacks.allocateMemory = defaultCallbacks.allocateMemory
+    callbacks.freeMemory = defaultCallbacks.freeMemory
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=directory, modelIdentifier=md.coSimulation.modelIdentifier,
+                    instanceName="broken")  # fmt: skip
+    try:
+        fmu.instantiate(callbacks=callbacks, loggingOn=False)
+    except Exception:  # noqa: BLE001 - fmpy raises on a NULL instance
+        return None, messages
+    fmu.freeInstance()
+    return fmu.component, messages
+
+
+@pytest.mark.parametrize("damage", ["no binary", "no slave module", "wrong GUID", "bad plan"])
+def test_a_failing_fmu_inside_is_a_null_instance_and_one_line(pairs, tmp_path, damage):
+    from fmpy import extract, read_model_description
+
+    md = read_model_description(str(pairs[0.0]))
+    directory = Path(extract(str(pairs[0.0]), unzipdir=str(tmp_path / "x")))
+    resources = directory / "resources"
+    if damage == "no binary":
+        (resources / "Towline" / "binaries" / "linux64" / "Towline.so").unlink()
+    elif damage == "no slave module":
+        (resources / "Controller" / "resources" / "slavemodule.txt").unlink()
+    elif damage == "wrong GUID":
+        data = resources / "towfmu_container.txt"
+        guid = read_model_description(str(resources / "TrailingHull")).guid
+        data.write_text(data.read_text().replace(guid, "{00000000-0000-0000-0000-000000000000}"))
+    else:
+        data = resources / "towfmu_container.txt"
+        data.write_text(data.read_text().replace("\nend\n", "\nlink 0 1 99 0\nend\n"))
+    component, messages = _instantiate_messages(str(directory), md)
+    assert component is None
+    ours = [text for status, text in messages if text.startswith("fmi2Instantiate: towfmu container")]
+    assert len(ours) == 1 and messages[-1][0] == ERROR, messages
+    expected = {
+        "no binary": "cannot load the component FMU Towline",
+        "no slave module": "the component controller (Controller) failed to instantiate",
+        "wrong GUID": "the component FMU TrailingHull inside is not the one this FMU was made with",
+        "bad plan": "towfmu_container.txt: not understood at line",
+    }[damage]
+    assert expected in ours[0], ours
+    assert ours[0].endswith("; no instance")
+
+
+def test_reset_runs_again_bit_for_bit_and_cycles_do_not_grow(pairs):
+    names = list(pair_outputs(_system()))
+    fmu = _instance(pairs[0.0])
+
+    def run():
+        assert fmu.initialize() == OK
+        for k in range(5):
+            assert fmu.step(k * STEP, STEP) == OK
+        return _outputs(fmu, names)
+
+    first = run()
+    assert fmu.set_real(["y1_start"], [0.3]) == ERROR  # fixed: after initialisation
+    assert fmu.terminate() == OK and fmu.reset() == OK
+    assert run() == first
+    assert fmu.reset() == OK and fmu.set_real(["y1_start"], [0.3]) == OK
+    assert run() != first
+    fmu.terminate()
+    fmu.free()
+    if not os.path.exists("/proc/self/statm"):
+        return
+
+    def rss():
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
+
+    def cycle():
+        fmu.fmu.instantiate(callbacks=fmu._callbacks)
+        fmu.c = fmu.fmu.component
+        assert fmu.initialize() == OK and fmu.step(0.0, STEP) == OK and fmu.terminate() == OK
+        fmu.dll.fmi2FreeInstance(fmu.c)
+
+    for _ in range(10):
+        cycle()
+    fmu.messages.clear()
+    before = rss()
+    for _ in range(100):
+        cycle()
+        fmu.messages.clear()
+    assert rss() - before < 2_000_000  # 100 cycles of 4 instances inside

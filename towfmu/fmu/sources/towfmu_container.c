@@ -243,6 +243,8 @@ static char *path_uri(const char *path)
     return out;
 }
 
+static library *lib_of(container *ct, component *in) { return &ct->libs[in->lib]; }
+
 static int index_ok(long i, size_t n) { return i >= 0 && (size_t)i < n; }
 
 /* Read the data file into ct; 0, or -1 with why. */
@@ -408,6 +410,44 @@ static int parse(container *ct, const char *resources, char *why, size_t size)
     return 0;
 }
 
+/* The guid attribute of <folder>/modelDescription.xml (its first: the root element's) into out. */
+static int model_guid(const char *resources, const char *folder, char *out, size_t size)
+{
+    char path[4096], text[16384];
+    snprintf(path, sizeof path, "%s/%s/modelDescription.xml", resources, folder);
+    FILE *f = fopen(path, "r");
+    if (f == NULL) return -1;
+    size_t n = fread(text, 1, sizeof text - 1, f);
+    fclose(f);
+    text[n] = '\0';
+    const char *p = strstr(text, " guid=\"");
+    const char *q = p ? strchr(p + 7, '"') : NULL;
+    if (q == NULL || (size_t)(q - p - 7) >= size) return -1;
+    memcpy(out, p + 7, (size_t)(q - p - 7));
+    out[q - p - 7] = '\0';
+    return 0;
+}
+
+/* Every instance's FMU is the one the plan was made for (its model description's GUID); 0, or -1 with why. */
+static int check_guids(container *ct, const char *resources, char *why, size_t size)
+{
+    for (size_t i = 0; i < ct->ninst; ++i) {
+        component *in = &ct->inst[i];
+        library *lib = lib_of(ct, in);
+        char guid[256];
+        if (model_guid(resources, lib->folder, guid, sizeof guid) != 0) {
+            snprintf(why, size, "no GUID in %s/%s/modelDescription.xml", resources, lib->folder);
+            return -1;
+        }
+        if (strcmp(guid, in->guid) != 0) {
+            snprintf(why, size, "the component FMU %s inside is not the one this FMU was made with (GUID %s, not %s)",
+                     lib->id, guid, in->guid);
+            return -1;
+        }
+    }
+    return 0;
+}
+
 /* dlopen every component FMU's linux64 binary; 0, or -1 with why. */
 static int load(container *ct, const char *resources, char *why, size_t size)
 {
@@ -415,7 +455,9 @@ static int load(container *ct, const char *resources, char *why, size_t size)
         library *lib = &ct->libs[k];
         char path[4096];
         snprintf(path, sizeof path, "%s/%s/binaries/linux64/%s.so", resources, lib->folder, lib->id);
-        lib->handle = dlopen(path, RTLD_NOW | RTLD_LOCAL);
+        /* RTLD_NODELETE: a component's code stays mapped after dlclose (as Python's extension modules: the
+         * FMUs inside run Python, whose exit handlers may still call into them) */
+        lib->handle = dlopen(path, RTLD_NOW | RTLD_LOCAL | RTLD_NODELETE);
         if (lib->handle == NULL) {
             const char *e = dlerror();
             snprintf(why, size, "cannot load the component FMU %s: %s", lib->id, e ? e : path);
@@ -443,8 +485,6 @@ static int load(container *ct, const char *resources, char *why, size_t size)
 }
 
 /* --------------------------------------------------------------------------- the exchange */
-
-static library *lib_of(container *ct, component *in) { return &ct->libs[in->lib]; }
 
 /* The worst of two statuses. */
 static fmi2Status worst(fmi2Status a, fmi2Status b) { return a > b ? a : b; }
@@ -547,7 +587,7 @@ FMI2_Export fmi2Component fmi2Instantiate(fmi2String name, fmi2Type type, fmi2St
         snprintf(why, sizeof why, "this FMU is for co-simulation only (fmuType = fmi2CoSimulation)");
     } else if (parse(ct, resources, why, sizeof why) == 0 && guid != NULL && strcmp(guid, ct->guid) != 0) {
         snprintf(why, sizeof why, "fmuGUID %s is not this FMU's (%s)", guid, ct->guid);
-    } else if (why[0] == '\0') {
+    } else if (why[0] == '\0' && check_guids(ct, resources, why, sizeof why) == 0) {
         load(ct, resources, why, sizeof why);
     }
     for (size_t i = 0; i < ct->ninst && why[0] == '\0'; ++i) {
