@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import dataclasses
 import os
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -98,7 +97,10 @@ def test_the_plan_sets_every_parameter_and_wires_the_13_connections(fmu_dir):
     # the parameters at the container level: one name per quantity, fanned out where two FMUs hold it
     fanned = {}
     for cvr, value, n, *ports in _lines(plan, "parameter"):
-        fanned[int(cvr)] = (float(value), [(instances[int(i)], int(v)) for i, v in zip(ports[::2], ports[1::2])])
+        fanned[int(cvr)] = (
+            float(value),
+            [(instances[int(i)], int(v)) for i, v in zip(ports[::2], ports[1::2], strict=True)],
+        )
         assert len(fanned[int(cvr)][1]) == int(n)
     names = [p[0] for p in plan.parameters]
     assert names == list(PAIR_PARAMETERS)

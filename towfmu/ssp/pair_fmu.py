@@ -116,7 +116,9 @@ class _Described:
         from towfmu.master.fmu_instance import VariableInfo
 
         deps = {
-            u.variable.name: None if u.dependencies is None else tuple(v.name for v in u.dependencies if v.causality == "input")
+            u.variable.name: None
+            if u.dependencies is None
+            else tuple(v.name for v in u.dependencies if v.causality == "input")
             for u in md.outputs
         }
         rate_of = {v.derivative.name: v.name for v in md.modelVariables if v.derivative is not None}
@@ -225,7 +227,9 @@ def compile_runtime(out: Path) -> Path:
 
     chain = toolchain()
     if chain is None or not chain.cc:
-        raise PairFmuError("no C compiler for the container runtime: pip install ziglang (towfmu[build]), or install cc")
+        raise PairFmuError(
+            "no C compiler for the container runtime: pip install ziglang (towfmu[build]), or install cc"
+        )
     code, messages = chain.compile("c", [CONTAINER_SOURCE], out, [f"-I{FMI_HEADERS}", "-lm"])
     if code != 0:
         raise PairFmuError(f"compiling the container runtime failed ({chain.name}): {messages}")
