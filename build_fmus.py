@@ -4,9 +4,9 @@
 
 FMUs whose sources did not change are skipped. Then each bundled scenario
 (scenarios/*.json) is written as an SSP package <scenario>.ssp beside the FMUs
-(towfmu.ssp), unless the file already holds exactly that package, and, where
-fmu-manipulation-toolbox is installed, as one FMU <scenario>_pair.fmu
-(towfmu.ssp.pair_fmu), unless that is newer than its inputs. On Linux each FMU's
+(towfmu.ssp), unless the file already holds exactly that package, and as one
+FMU <scenario>_pair.fmu (towfmu.ssp.pair_fmu: towfmu's container runtime),
+unless that is newer than its inputs. On Linux each FMU's
 binary is towfmu's loader (towfmu.fmu.loader) unless --no-loader. The logic is in
 towfmu/cli/build.py; this script lets a checkout build without installing.
 """

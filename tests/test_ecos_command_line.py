@@ -113,7 +113,6 @@ def test_each_bundled_ssp_runs_with_an_empty_environment(ecos, fmu_dir, plain_fm
 
 
 def test_the_pair_fmu_runs_with_an_empty_environment(ecos, fmu_dir, plain_fmu_dir, preload_env, tmp_path):
-    pytest.importorskip("fmu_manipulation_toolbox", reason="fmu-manipulation-toolbox is not installed")
     from towfmu.ssp.pair_fmu import write_pair_fmu
 
     system = towing_pair(load_scenario(ROOT / "scenarios" / "unstable.json"))

@@ -8,8 +8,8 @@
   ~/.cache/towfmu/test-venvs): fmpy without its optional dependencies (cmake, nbformat, ...),
   numpy, lxml, attrs, lark, from PyPI.
 - The FMUs' native binaries meet manylinux2014 (towfmu.fmu.toolchain.BASELINE) when built by zig,
-  are stripped, carry no build path and export the fmi2 functions only; the pair FMU's container
-  binary is fmu-manipulation-toolbox's own (measured, see docs/interoperability.md).
+  are stripped, carry no build path and export the fmi2 functions only; so does every binary of
+  the whole-tow FMU (towfmu's container runtime and the FMUs inside).
 - The serialized FMU state holds the parameters: restored into an instance with other
   parameters it continues as the saved one; into another FMU, or a state of another build:
   fmi2Error.
@@ -73,26 +73,31 @@ def _binaries(fmu: Path, into: Path) -> List[Path]:
     return [into / m for m in members]
 
 
+def _meets_the_baseline(binary: Path, chain) -> None:
+    """binary: manylinux2014's symbol versions at most (with a baseline toolchain), stripped, no
+    build path, the fmi2 functions exported and nothing else."""
+    versions = symbol_versions(binary)
+    assert versions and all(v.split("_")[0] in BASELINE for v in versions)
+    if chain is not None and chain.baseline:
+        assert above_baseline(binary) == [], (binary.name, versions)
+    text = binary.read_bytes()
+    file_info = subprocess.run(["readelf", "-S", "--wide", str(binary)], capture_output=True, text=True).stdout
+    assert ".symtab" not in file_info and ".debug" not in file_info, binary.name  # stripped
+    for build_path in (str(HERE.parent), str(Path(sys.base_prefix)), "/tmp/", str(Path.home())):
+        assert build_path.encode() not in text, (binary.name, build_path)
+    exported = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True).stdout
+    names = [line.split()[-1] for line in exported.splitlines() if line.strip()]
+    assert names and all(n.startswith("fmi2") for n in names), binary.name
+
+
 @pytest.mark.parametrize("name", list(FMUS))
 def test_the_native_binaries_meet_manylinux2014(fmu_dir, tmp_path, name):
     if shutil.which("readelf") is None:
         pytest.skip("no readelf (binutils)")
-    chain = toolchain()
     binaries = _binaries(fmu_dir / f"{name}.fmu", tmp_path)
     assert len(binaries) == 2  # the loader and the Python wrapper behind it
     for binary in binaries:
-        versions = symbol_versions(binary)
-        assert versions and all(v.split("_")[0] in BASELINE for v in versions)
-        if chain is not None and chain.baseline:
-            assert above_baseline(binary) == [], (binary.name, versions)
-        text = binary.read_bytes()
-        file_info = subprocess.run(["readelf", "-S", "--wide", str(binary)], capture_output=True, text=True).stdout
-        assert ".symtab" not in file_info and ".debug" not in file_info, binary.name  # stripped
-        for build_path in (str(HERE.parent), str(Path(sys.base_prefix)), "/tmp/", str(Path.home())):
-            assert build_path.encode() not in text, (binary.name, build_path)
-        exported = subprocess.run(["nm", "-D", "--defined-only", str(binary)], capture_output=True, text=True).stdout
-        names = [line.split()[-1] for line in exported.splitlines() if line.strip()]
-        assert names and all(n.startswith("fmi2") for n in names), binary.name
+        _meets_the_baseline(binary, toolchain())
 
 
 def test_the_toolchain_meets_the_baseline_where_ziglang_is_installed():
@@ -214,23 +219,27 @@ def test_the_towline_past_90_degrees_is_a_discard(fmu_dir):
     fmu.free()
 
 
-def test_the_pair_fmus_front_meets_the_baseline_and_its_runtime_is_the_toolboxs(fmu_dir, tmp_path):
-    """The whole-tow FMU: towfmu's front (towfmu_pair.c) meets manylinux2014; behind it the container
-    runtime is fmu-manipulation-toolbox's prebuilt binary, stripped by towfmu but needing GLIBC_2.34
-    (dlopen, pthread_create in libc), which towfmu cannot rebuild: asserted, so that a toolbox
-    release that lowers it is noticed (docs/interoperability.md says so)."""
-    pytest.importorskip("fmu_manipulation_toolbox")
+def test_every_binary_of_the_whole_tow_fmu_meets_manylinux2014(fmu_dir, tmp_path):
+    """The whole-tow FMU: towfmu's container runtime (towfmu_container.c, binaries/linux64) and the
+    binaries of the four FMUs inside (resources/<FMU>/binaries/linux64) need GLIBC_2.17 at most
+    (fmu-manipulation-toolbox's runtime, which it replaces, needed GLIBC_2.34), are stripped, carry
+    no build path and export the fmi2 functions only."""
+    from towfmu.scenario import load_scenario
+    from towfmu.ssp.pair_fmu import write_pair_fmu
+    from towfmu.system import towing_pair
+
     if shutil.which("readelf") is None:
         pytest.skip("no readelf (binutils)")
-    pair = fmu_dir / "unstable_pair.fmu"
-    if not pair.exists():
-        pytest.skip("no pair FMU built")
-    front, runtime = sorted(_binaries(pair, tmp_path), key=lambda p: p.name)  # X.so, X_container.so
-    assert runtime.name.endswith("_container.so")
-    chain = toolchain()
-    if chain is not None and chain.baseline:
-        assert above_baseline(front) == []
-    assert above_baseline(runtime) == ["GLIBC_2.34"]
-    for binary in (front, runtime):
-        sections = subprocess.run(["readelf", "-S", "--wide", str(binary)], capture_output=True, text=True).stdout
-        assert ".symtab" not in sections, binary.name
+    system = towing_pair(load_scenario(HERE.parent / "scenarios" / "unstable.json"))
+    pair = write_pair_fmu(system, 0.01, tmp_path / "unstable_pair.fmu", fmu_dir)
+    with zipfile.ZipFile(pair) as z:
+        members = [m for m in z.namelist() if "binaries/linux64/" in m and m.endswith(".so")]
+        z.extractall(tmp_path / "x", members)
+    assert "binaries/linux64/unstable_pair.so" in members
+    assert len(members) == 1 + 2 * 4  # the runtime; each FMU's loader and wrapper
+    for member in members:
+        _meets_the_baseline(tmp_path / "x" / member, toolchain())
+    runtime = tmp_path / "x" / "binaries/linux64/unstable_pair.so"
+    needed = subprocess.run(["readelf", "-d", str(runtime)], capture_output=True, text=True).stdout
+    libraries = sorted(line.split("[")[1].rstrip("]") for line in needed.splitlines() if "(NEEDED)" in line)
+    assert set(libraries) <= {"libc.so.6", "libdl.so.2", "libm.so.6", "libpthread.so.0"}, libraries

@@ -641,19 +641,14 @@ def test_a_full_disk_names_the_folder(fmu_dir, tmp_path):
             ["sweep", "appendix_i", "--dask", "tcp://127.0.0.1:9"],
             "error: --dask: needs distributed: pip install 'towfmu[dask]'",
         ),
-        (
-            ["export-pair", "stable"],
-            "error: towfmu export-pair needs fmu_manipulation_toolbox: pip install 'towfmu[interop]'",
-        ),
     ],
-    ids=["SALib", "jinja2", "distributed", "toolbox"],
+    ids=["SALib", "jinja2", "distributed"],
 )
 def test_a_missing_extra_is_one_line_before_any_work(tmp_path, argv, line):
     module = {
         "SALib": "SALib",
         "--report": "jinja2",
         "--dask": "distributed",
-        "export-pair": "fmu_manipulation_toolbox",
     }
     hidden = next(m for k, m in module.items() if k in line)
     code = (

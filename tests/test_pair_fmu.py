@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import dataclasses
 import os
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -398,3 +399,49 @@ def test_reset_runs_again_bit_for_bit_and_cycles_do_not_grow(pairs):
         cycle()
         fmu.messages.clear()
     assert rss() - before < 2_000_000  # 100 cycles of 4 instances inside
+
+
+@pytest.fixture(scope="module")
+def c_host(tmp_path_factory) -> Path:
+    """tests/test_fmu_loader.py's C host: dlopen, instantiate, initialise, one step of 0.01, one output."""
+    from test_fmu_loader import HOST_C
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        pytest.skip("no C compiler (cc, gcc or clang) on PATH")
+    out = tmp_path_factory.mktemp("host")
+    (out / "host.c").write_text(HOST_C)
+    subprocess.run([cc, "-o", str(out / "host"), str(out / "host.c"), "-ldl"], check=True)
+    return out / "host"
+
+
+@pytest.mark.parametrize("env", ["empty", "wrong PYTHONHOME"])
+def test_a_c_host_runs_the_whole_tow_fmu(pairs, c_host, tmp_path, env):
+    """A host that is not Python, with an empty environment: the container and the Python FMUs
+    inside load (each loader finds libpython); y1 after one step is fmpy's, to the bit. With
+    PYTHONHOME wrong the FMUs inside refuse, and so does the container: NULL, one line of its own."""
+    from fmpy import read_model_description
+
+    path = pairs[0.01]
+    with zipfile.ZipFile(path) as z:
+        z.extractall(tmp_path / "fmu")
+    md = read_model_description(str(path))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    binary = tmp_path / "fmu" / "binaries" / "linux64" / f"{md.coSimulation.modelIdentifier}.so"
+    uri = (tmp_path / "fmu" / "resources").as_uri()
+    environment = {} if env == "empty" else {"PATH": "/usr/bin:/bin", "PYTHONHOME": str(tmp_path)}
+    done = subprocess.run([str(c_host), str(binary), md.guid, uri, str(vr["y1"])], capture_output=True, text=True,
+                          env=environment, timeout=60)  # fmt: skip
+    if env == "empty":
+        assert done.returncode == 0, done.stdout + done.stderr
+        fmu = _instance(path)
+        assert fmu.initialize() == OK and fmu.step(0.0, STEP) == OK
+        (y1,) = _outputs(fmu, ["y1"])
+        fmu.free()
+        assert y1 != 0.0 and f"status 0 value {y1:.17g}" in done.stdout, done.stdout
+    else:
+        assert done.returncode == 4, done.stdout + done.stderr  # NULL: not a signal, not a Python fatal error
+        assert "Fatal Python error" not in done.stdout + done.stderr
+        ours = [line for line in done.stdout.splitlines() if "towfmu container" in line]
+        assert len(ours) == 1 and ours[0].startswith("log 3 logStatusError: fmi2Instantiate:"), done.stdout
+        assert "failed to instantiate" in ours[0] and "PYTHONHOME" in done.stdout

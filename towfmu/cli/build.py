@@ -7,9 +7,9 @@ runs from a checkout, else the user's cache folder (``~/.cache/towfmu/fmus/<vers
 see :func:`towfmu.fmu.catalog.default_fmu_dir`, which is also where ``towfmu run`` looks for them.
 FMUs whose sources did not change are skipped. Then each bundled scenario
 (:func:`towfmu.scenario.bundled.bundled_scenarios`) is written as an SSP package ``<scenario>.ssp``
-beside the FMUs (:mod:`towfmu.ssp`), unless the file already holds exactly that package, and, where
-fmu-manipulation-toolbox is installed (the ``interop`` extra), as one FMU ``<scenario>_pair.fmu``
-(:mod:`towfmu.ssp.pair_fmu`), unless that is newer than its inputs.
+beside the FMUs (:mod:`towfmu.ssp`), unless the file already holds exactly that package, and as one
+FMU ``<scenario>_pair.fmu`` (:mod:`towfmu.ssp.pair_fmu`: towfmu's container runtime, compiled with the
+FMUs' C compiler), unless that is newer than its inputs.
 
 On Linux each FMU's binary is towfmu's loader (:mod:`towfmu.fmu.loader`), so that hosts that are not
 Python load it with no environment variables; without a C compiler or a shared libpython (or with
@@ -38,7 +38,7 @@ def build_parser(prog: str = "towfmu build") -> CommandParser:
         description=(
             "Build the four FMUs (TrailingHull, LeadingHull, Towline, Controller) with pythonfmu, skipping\n"
             "those whose sources did not change, then write the bundled scenarios' SSP packages\n"
-            "(<scenario>.ssp) and, with the interop extra, pair FMUs (<scenario>_pair.fmu) beside them.\n"
+            "(<scenario>.ssp) and pair FMUs (<scenario>_pair.fmu) beside them.\n"
             "The FMUs go to --out DIR, else $TOWFMU_FMU_DIR, else the repository's fmus/ in a checkout,\n"
             "else the user's cache folder; towfmu run looks there too."
         ),
@@ -88,16 +88,11 @@ def build(args: argparse.Namespace) -> int:
 
 
 def _write_pairs(fmu_dir: Path) -> list:
-    """Write <fmu_dir>/<scenario>_pair.fmu for the bundled scenarios, if the toolbox is installed."""
+    """Write <fmu_dir>/<scenario>_pair.fmu for the bundled scenarios (towfmu's container; a C compiler needed)."""
     from towfmu.scenario.bundled import bundled_scenarios
     from towfmu.ssp.pair_fmu import write_scenario_pair_fmus
 
     if any(not (fmu_dir / f"{name}.fmu").exists() for name in FMUS):
-        return []
-    try:
-        import fmu_manipulation_toolbox  # noqa: F401
-    except ImportError:
-        print("note: no pair FMUs written: pip install fmu-manipulation-toolbox (or .[all]) to get them")
         return []
     try:
         pairs = write_scenario_pair_fmus(list(bundled_scenarios().values()), fmu_dir, fmu_dir)

@@ -1,4 +1,4 @@
-"""Write a scenario as one FMU: the four FMUs in an FMU Manipulation Toolbox container.
+"""Write a scenario as one FMU: the four FMUs in towfmu's own container.
 
     towfmu export-pair SCENARIO [--out FILE.fmu] [--step-size H] [--fmu-dir DIR]
 
@@ -10,7 +10,8 @@ y1, y2, psi1, psi2, v1, v2, r1, r2, delta, gamma and towline.sin_gamma; it
 steps like towfmu's master Jacobi(initial_propagation=True) (see
 towfmu.ssp.pair_fmu). Default output: <scenario name>_pair.fmu in the current folder.
 
-Needs ``pip install fmu-manipulation-toolbox`` (in towfmu's extra ``interop``).
+The container runtime is compiled with the FMUs' compiler (zig for glibc 2.17 with towfmu's
+extra ``build``, else this machine's cc).
 """
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def export_pair(args: argparse.Namespace) -> int:
         print_error(f"--step-size: must be > 0, not {step}")
         return EXIT_BAD_INPUT
     system = towing_pair(scenario)
-    write_pair_fmu(system, step, out, args.fmu_dir)  # a PairFmuError: one line, exit 1
+    write_pair_fmu(system, step, out, args.fmu_dir, scenario.simulation.stop_time)  # a PairFmuError: one line, exit 1
     print(
         f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB): scenario {scenario.name}, 4 FMUs in one, internal step "
         f"{step:g}, outputs {', '.join(pair_outputs(system))}"
@@ -51,7 +52,6 @@ def parser() -> CommandParser:
     p = CommandParser(
         "towfmu export-pair",
         __doc__,
-        extras=[("fmu_manipulation_toolbox", None)],
         examples=[
             "towfmu export-pair scenarios/unstable.json --out /tmp/unstable_pair.fmu",
             "fmpy simulate /tmp/unstable_pair.fmu --stop-time 200 --output-interval 0.01",
