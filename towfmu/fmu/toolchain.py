@@ -18,16 +18,24 @@ an older Linux (RHEL 8, SLES 15, Ubuntu 20.04). The FMUs' baseline is manylinux2
 TOWFMU_TOOLCHAIN=system skips zig. Every binary is stripped (``-s``) and carries no build path
 (``-ffile-prefix-map``); :func:`symbol_versions` reads what one needs (readelf or a small ELF
 reader of its own), :func:`above_baseline` what exceeds the baseline.
+
+Caches: zig keeps what it compiled (glibc 2.17's stubs, libc++) in $ZIG_GLOBAL_CACHE_DIR, else
+$XDG_CACHE_HOME/zig, else ~/.cache/zig. Where that folder cannot be written (a read-only home),
+:func:`cache_folder` gives a private temporary folder instead (created 0700, removed when the
+process ends) and says so once per process on stderr; towfmu's wrapper cache
+(towfmu.fmu.native) does the same.
 """
 
 from __future__ import annotations
 
+import atexit
 import importlib.util
 import os
 import re
 import shutil
 import subprocess
 import sys
+import tempfile
 from dataclasses import dataclass
 from functools import cache
 from pathlib import Path
@@ -54,6 +62,7 @@ class Toolchain:
     cxx_flags: Tuple[str, ...]
     c_flags: Tuple[str, ...]
     baseline: bool
+    zig: bool = False
 
     def compile(self, language: str, sources: List[Path], out: Path, extra: List[str]) -> Tuple[int, str]:
         """Compile and link a shared library (language 'c' or 'c++'); (return code, messages)."""
@@ -63,7 +72,7 @@ class Toolchain:
         flags += [f"-ffile-prefix-map={p}=." for p in prefix_maps]
         flags.append(f"-Wl,--version-script={EXPORTS}")  # only the fmi2 functions are exported
         cmd = [*head, *map(str, sources), "-o", str(out), *flags, *extra]
-        done = subprocess.run(cmd, capture_output=True, text=True)
+        done = subprocess.run(cmd, capture_output=True, text=True, env=_zig_environment() if self.zig else None)
         return done.returncode, (done.stderr.strip() or done.stdout.strip())[-3000:]
 
 
@@ -91,6 +100,7 @@ def _zig() -> Optional[Toolchain]:
         ("-std=c++17", "-Wl,-z,nodelete"),
         ("-ldl", "-lpthread"),
         True,
+        True,
     )
 
 
@@ -117,6 +127,70 @@ def _system() -> Optional[Toolchain]:
         ("-DTOWFMU_PIN_GLIBC", "-ldl", "-lpthread"),
         False,
     )
+
+
+_PRIVATE: List[Path] = []  # this process's private temporary folder, once made
+_WARNED: List[str] = []
+
+
+def private_folder(name: str) -> Path:
+    """<this process's private temporary folder>/name, created: the folder is made once (mode 0700,
+    tempfile.mkdtemp) and removed, with everything in it, when the process ends."""
+    if not _PRIVATE:
+        folder = Path(tempfile.mkdtemp(prefix="towfmu_build_cache_"))
+        atexit.register(shutil.rmtree, folder, True)
+        _PRIVATE.append(folder)
+    path = _PRIVATE[0] / name
+    path.mkdir(mode=0o700, exist_ok=True)
+    return path
+
+
+def _writable(folder: Path) -> Optional[str]:
+    """None if folder exists or can be made, and a file can be written in it; else why not."""
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, probe = tempfile.mkstemp(dir=folder, prefix=".towfmu-probe-")
+        os.close(fd)
+        os.unlink(probe)
+        return None
+    except OSError as exc:
+        return exc.strerror or str(exc)
+
+
+def cache_folder(preferred: Path, name: str) -> Path:
+    """preferred if it can be written, else :func:`private_folder` (name): saying so, once per
+    process, as one line on stderr."""
+    why = _writable(preferred)
+    if why is None:
+        return preferred
+    if not _WARNED:
+        _WARNED.append(str(preferred))
+        print(
+            f"warning: cannot write the compile cache {preferred} ({why}): building in a private temporary "
+            "folder, removed afterwards (set TOWFMU_NATIVE_CACHE and ZIG_GLOBAL_CACHE_DIR to a writable folder "
+            "to keep the compiled code)",
+            file=sys.stderr,
+        )
+    return private_folder(name)
+
+
+def zig_cache() -> Path:
+    """zig's global cache folder: $ZIG_GLOBAL_CACHE_DIR, else $XDG_CACHE_HOME/zig, else ~/.cache/zig."""
+    if os.environ.get("ZIG_GLOBAL_CACHE_DIR"):
+        return Path(os.environ["ZIG_GLOBAL_CACHE_DIR"])
+    if os.environ.get("XDG_CACHE_HOME"):
+        return Path(os.environ["XDG_CACHE_HOME"]) / "zig"
+    return Path.home() / ".cache" / "zig"
+
+
+def _zig_environment() -> Optional[Dict[str, str]]:
+    """zig's environment: this one (None) if its cache can be written, else one with its caches in
+    a private temporary folder."""
+    preferred = zig_cache()
+    folder = cache_folder(preferred, "zig")
+    if folder == preferred:
+        return None
+    return {**os.environ, "ZIG_GLOBAL_CACHE_DIR": str(folder), "ZIG_LOCAL_CACHE_DIR": str(folder)}
 
 
 @cache

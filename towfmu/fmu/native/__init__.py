@@ -12,8 +12,10 @@ Python in the process first and hands it every call.
 The compiler is towfmu.fmu.toolchain's (zig for glibc 2.17 when the ``ziglang``
 package is installed, else this machine's g++ with libstdc++ linked statically).
 The library is cached in $TOWFMU_NATIVE_CACHE (default ~/.cache/towfmu/native) under
-the hash of its sources, the headers and the toolchain. TOWFMU_NATIVE=0 turns it off
-(pythonfmu's binary is kept).
+the hash of its sources, the headers and the toolchain; where that folder cannot be
+written (a read-only home) it is built in a private temporary folder instead, removed when
+the process ends, with one warning (towfmu.fmu.toolchain.cache_folder). TOWFMU_NATIVE=0
+turns it off (pythonfmu's binary is kept).
 """
 
 from __future__ import annotations
@@ -27,7 +29,7 @@ from functools import cache
 from pathlib import Path
 from typing import List, Optional
 
-from towfmu.fmu.toolchain import toolchain
+from towfmu.fmu.toolchain import cache_folder, toolchain
 
 HERE = Path(__file__).resolve().parent
 SOURCE = HERE / "towfmu_export.cpp"
@@ -76,8 +78,9 @@ def library() -> Optional[Path]:
     if platform() != "linux64":
         warnings.warn(f"towfmu's C wrapper is built on linux64 only; {platform()} keeps pythonfmu's", stacklevel=2)
         return None
-    target = _cache_dir() / f"towfmu_export-{source_hash()}{extension()}"
-    if target.exists():
+    name = f"towfmu_export-{source_hash()}{extension()}"
+    target = _cache_dir() / name
+    if target.exists():  # built before (a read-only cache may hold it)
         return target
     chain = toolchain()
     if chain is None or not chain.cxx:
@@ -87,7 +90,9 @@ def library() -> Optional[Path]:
             stacklevel=2,
         )
         return None
-    target.parent.mkdir(parents=True, exist_ok=True)
+    target = cache_folder(_cache_dir(), "native") / name
+    if target.exists():
+        return target
     tmp = target.with_suffix(f".{os.getpid()}.tmp")
     code, messages = chain.compile("c++", [SOURCE], tmp, _flags())
     if code != 0:
