@@ -28,7 +28,7 @@ from xml.etree import ElementTree as ET
 
 import numpy as np
 import pytest
-from raw_host import ERROR, OK, RawFmu, Unzipped
+from raw_host import DISCARD, ERROR, OK, RawFmu, Unzipped
 
 from towfmu.master import Jacobi, simulate
 from towfmu.scenario import load_scenario
@@ -152,6 +152,11 @@ def test_the_pair_fmu_holds_the_runtime_the_plan_and_the_four_fmus(pairs):
         "documentation/licenses/pythonfmu-LICENSE.txt",
     } <= set(names)
     assert not any("toolbox" in n or n.endswith("_container.so") for n in names)
+    with zipfile.ZipFile(pairs[0.0]) as z:
+        page = z.read("documentation/index.html").decode()
+    assert "glibc 2.17 or later" in page and "toolbox" not in page and "bit for bit" in page
+    for name in [*PAIR_PARAMETERS, *REQUIRED]:
+        assert f"<td>{name}</td>" in page, name
 
 
 @pytest.mark.parametrize("psi1", [0.0, 0.01], ids=["unstable", "turned"])
@@ -445,3 +450,21 @@ def test_a_c_host_runs_the_whole_tow_fmu(pairs, c_host, tmp_path, env):
         ours = [line for line in done.stdout.splitlines() if "towfmu container" in line]
         assert len(ours) == 1 and ours[0].startswith("log 3 logStatusError: fmi2Instantiate:"), done.stdout
         assert "failed to instantiate" in ours[0] and "PYTHONHOME" in done.stdout
+
+
+def test_a_step_an_fmu_inside_cannot_complete_is_the_containers_discard(pairs):
+    """The towline past 90 degrees (the trailing ship two lengths sideways): the towline's
+    fmi2Discard is the container's, the instance named; the outputs can still be read."""
+    fmu = _instance(pairs[0.0])
+    assert fmu.setup() == OK and fmu.enter() == OK and fmu.set_real(["y2_start"], [2.0]) == OK
+    assert fmu.exit() == OK
+    fmu.messages.clear()
+    assert fmu.step(0.0, STEP) == DISCARD
+    texts = [text for _, _, text in fmu.messages]
+    assert any(t.startswith("towline: ") and "towline angle past 90 degrees" in t for t in texts), texts
+    assert "towline: the step from t = 0 by 0.01 returned fmi2Discard" in texts[-1]
+    status, (sin_gamma,) = fmu.get_real(["towline.sin_gamma"])
+    assert status == OK and sin_gamma > 1.0
+    assert fmu.step(0.0, STEP) == ERROR and "an earlier step of an instance inside did not complete" in fmu.last[2]
+    assert fmu.terminate() == OK
+    fmu.free()
