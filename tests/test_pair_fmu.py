@@ -468,3 +468,41 @@ def test_a_step_an_fmu_inside_cannot_complete_is_the_containers_discard(pairs):
     assert fmu.step(0.0, STEP) == ERROR and "an earlier step of an instance inside did not complete" in fmu.last[2]
     assert fmu.terminate() == OK
     fmu.free()
+
+
+def test_the_state_round_trip_continues_exactly(pairs):
+    """Get/SetFMUstate, and a serialized state restored into a fresh instance with other
+    parameters: both continue as the saved instance does, to the bit; another FMU's state is refused."""
+    names = list(pair_outputs(_system()))
+    a = _instance(pairs[0.01], "saved")
+    assert a.initialize() == OK
+    for k in range(10):
+        assert a.step(k * STEP, STEP) == OK
+    status, state = a.get_state()
+    assert status == OK
+    status, data = a.serialize(state)
+    assert status == OK and data.startswith(b"towfmu-container-state 1")
+    for k in range(10, 30):
+        assert a.step(k * STEP, STEP) == OK
+    expected = _outputs(a, names)
+    assert a.set_state(state) == OK  # back to t = 0.1
+    for k in range(10, 30):
+        assert a.step(k * STEP, STEP) == OK
+    assert _outputs(a, names) == expected
+    assert a.free_state(state) == OK
+    b = _instance(pairs[0.01], "fresh")
+    assert b.setup() == OK and b.enter() == OK and b.set_real(["length", "k_psi"], [2.0, 0.0]) == OK
+    assert b.exit() == OK
+    status, restored = b.deserialize(data)
+    assert status == OK and b.set_state(restored) == OK
+    for k in range(10, 30):
+        assert b.step(k * STEP, STEP) == OK
+    assert _outputs(b, names) == expected
+    assert b.get_real(["length", "k_psi"])[1] == _outputs(a, ["length", "k_psi"])  # the saved parameters
+    b.free_state(restored)
+    status, _ = b.deserialize(data.replace(b"towfmu-container-state 1", b"towfmu-container-state 9"))
+    assert status == ERROR and "not a state of this FMU" in b.last[2]
+    status, _ = b.deserialize(data[:-10])
+    assert status == ERROR and "truncated" in b.last[2]
+    a.free()
+    b.free()

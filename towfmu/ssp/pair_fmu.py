@@ -29,6 +29,10 @@ is not a whole number of them, one last step of the remainder, so the outputs ar
 communication point the host chooses (``canHandleVariableCommunicationStepSize="true"``; the
 DefaultExperiment stepSize is dt). A doStep at a time other than the container's is refused.
 
+FMU state: the container's state is each instance's own state and what the container holds (its
+time, the outputs and inputs of the last exchange, the parameters); it can be got, set and
+serialized (the GUID inside: a state of another FMU is refused) when every FMU inside can.
+
 Every native part needs glibc 2.17 at most (manylinux2014, tests/test_fmu_portability.py).
 """
 
@@ -153,6 +157,9 @@ class ContainerPlan:
     parameters: List[tuple]
     outputs: List[tuple]
     instances: int
+    #: whether every FMU inside can get and set (serialize) its state: then the container can
+    states: bool = False
+    serialize: bool = False
 
 
 def _token(what: str, value: str) -> str:
@@ -218,7 +225,10 @@ def container_plan(system: SystemDescription, step_size: float, fmu_dir: Optiona
     body = "\n".join(lines)
     guid = "{" + str(uuid.UUID(bytes=hashlib.sha256(body.encode()).digest()[:16], version=4)) + "}"
     text = f"towfmu-container 1\nguid {guid}\n{body}\nend\n"
-    return ContainerPlan(text, guid, folders, parameters, outputs, len(system.components))
+    cosim = [d.md.coSimulation for d in by_fmu.values()]
+    states = all(c.canGetAndSetFMUstate for c in cosim)
+    serialize = states and all(c.canSerializeFMUstate for c in cosim)
+    return ContainerPlan(text, guid, folders, parameters, outputs, len(system.components), states, serialize)
 
 
 def compile_runtime(out: Path) -> Path:
@@ -266,8 +276,8 @@ def _model_description(plan: ContainerPlan, system: SystemDescription, step_size
             "needsExecutionTool": "true",  # the FMUs inside run Python (each loads it; see their documentation)
             "canHandleVariableCommunicationStepSize": "true",
             "canBeInstantiatedOnlyOncePerProcess": "false",
-            "canGetAndSetFMUstate": "false",
-            "canSerializeFMUstate": "false",
+            "canGetAndSetFMUstate": str(plan.states).lower(),
+            "canSerializeFMUstate": str(plan.serialize).lower(),
             "providesDirectionalDerivative": "false",
         },
     )
@@ -353,7 +363,9 @@ def _documentation(plan: ContainerPlan, system: SystemDescription, step_size: fl
             "of whole internal steps and one last step of the remainder, so the outputs are right at every "
             "communication point (canHandleVariableCommunicationStepSize is true). A doStep must start where the "
             "previous one ended. An FMU inside that cannot complete a step (the towline past 90 degrees: "
-            "fmi2Discard) makes the container's step fail with that status, the instance named in the log.</p>",
+            "fmi2Discard) makes the container's step fail with that status, the instance named in the log. "
+            "The container's state (every FMU's inside, and its own) can be got, set and serialized when every "
+            "FMU inside can.</p>",
             "<h2>Parameters</h2>",
             "<p>Set them before fmi2ExitInitializationMode. Units are SI as declared; the start values are the "
             "scenario's.</p>",

@@ -30,6 +30,10 @@
  * the data file, a component binary or a component instance fails; a component's fmi2Discard or
  * fmi2Error in a step is the container's, with the instance named. Messages of the components go
  * to the host's logger as "<instance>: <message>".
+ *
+ * FMU state: every instance's own state (their fmi2GetFMUstate) and the container's time, mode,
+ * last exchange and parameter values; serialized as a magic line, the container's GUID, those
+ * values, then each instance's serialized state with its length (a state of another FMU: refused).
  */
 #define _GNU_SOURCE
 #include <dlfcn.h>
@@ -68,6 +72,13 @@ typedef struct {
     fmi2SetRealTYPE *set_real;
     fmi2DoStepTYPE *do_step;
     fmi2SetDebugLoggingTYPE *debug;
+    /* the FMU state functions: NULL if the FMU has none (the container's then refuse) */
+    fmi2GetFMUstateTYPE *get_state;
+    fmi2SetFMUstateTYPE *set_state;
+    fmi2FreeFMUstateTYPE *free_state;
+    fmi2SerializedFMUstateSizeTYPE *state_size;
+    fmi2SerializeFMUstateTYPE *serialize;
+    fmi2DeSerializeFMUstateTYPE *deserialize;
     char *folder;
 } library;
 
@@ -480,6 +491,12 @@ static int load(container *ct, const char *resources, char *why, size_t size)
         SYMBOL(do_step, fmi2DoStep)
         SYMBOL(debug, fmi2SetDebugLogging)
 #undef SYMBOL
+        *(void **)&lib->get_state = dlsym(lib->handle, "fmi2GetFMUstate");
+        *(void **)&lib->set_state = dlsym(lib->handle, "fmi2SetFMUstate");
+        *(void **)&lib->free_state = dlsym(lib->handle, "fmi2FreeFMUstate");
+        *(void **)&lib->state_size = dlsym(lib->handle, "fmi2SerializedFMUstateSize");
+        *(void **)&lib->serialize = dlsym(lib->handle, "fmi2SerializeFMUstate");
+        *(void **)&lib->deserialize = dlsym(lib->handle, "fmi2DeSerializeFMUstate");
     }
     return 0;
 }
@@ -861,42 +878,252 @@ static fmi2Status unsupported(fmi2Component c, const char *call, const char *why
     return c == NULL ? fmi2Error : refused((container *)c, call, why);
 }
 
-#define NO_STATE "the container does not get or set FMU states (canGetAndSetFMUstate is false)"
+/* ------------------------------------------------------------------------------ FMU state */
 
-FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s)
+/* A state of the container: each instance's own, and what the container holds (its time, mode,
+ * the outputs read and inputs set at the last exchange, the parameters' values). */
+typedef struct {
+    double time;
+    int mode;
+    int last_status;
+    size_t nvalues, ninst;
+    double *values;
+    fmi2FMUstate *states;
+} saved;
+
+#define STATE_MAGIC "towfmu-container-state 1"
+
+static size_t value_count(container *ct)
 {
-    (void)s;
-    return unsupported(c, "fmi2GetFMUstate", NO_STATE);
+    size_t n = ct->nparam;
+    for (size_t i = 0; i < ct->ninst; ++i) n += ct->inst[i].nread + ct->inst[i].nin;
+    return n;
 }
 
-FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s)
+/* Copy the container's values into (to_saved) or out of s->values. */
+static void copy_values(container *ct, saved *s, int to_saved)
 {
-    (void)s;
-    return unsupported(c, "fmi2SetFMUstate", NO_STATE);
+    size_t k = 0;
+    for (size_t i = 0; i < ct->ninst; ++i) {
+        component *in = &ct->inst[i];
+        double *parts[2] = {in->cache, in->in_val};
+        size_t counts[2] = {in->nread, in->nin};
+        for (int p = 0; p < 2; ++p) {
+            for (size_t m = 0; m < counts[p]; ++m, ++k) {
+                if (to_saved) s->values[k] = parts[p][m];
+                else parts[p][m] = s->values[k];
+            }
+        }
+    }
+    for (size_t p = 0; p < ct->nparam; ++p, ++k) {
+        if (to_saved) s->values[k] = ct->params[p].value;
+        else ct->params[p].value = s->values[k];
+    }
 }
 
-FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s)
+static int has_states(container *ct, int serialize)
 {
-    (void)s;
-    return unsupported(c, "fmi2FreeFMUstate", NO_STATE);
+    for (size_t k = 0; k < ct->nlib; ++k) {
+        library *lib = &ct->libs[k];
+        if (!lib->get_state || !lib->set_state || !lib->free_state) return 0;
+        if (serialize && (!lib->state_size || !lib->serialize || !lib->deserialize)) return 0;
+    }
+    return 1;
 }
 
-FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n)
+static saved *new_saved(container *ct)
 {
-    (void)s, (void)n;
-    return unsupported(c, "fmi2SerializedFMUstateSize", NO_STATE);
+    saved *s = calloc(1, sizeof *s);
+    if (s == NULL) return NULL;
+    s->nvalues = value_count(ct);
+    s->ninst = ct->ninst;
+    s->values = calloc(s->nvalues + 1, sizeof *s->values);
+    s->states = calloc(s->ninst, sizeof *s->states);
+    if (s->values == NULL || s->states == NULL) {
+        free(s->values), free(s->states), free(s);
+        return NULL;
+    }
+    return s;
 }
 
-FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
+static void free_saved(container *ct, saved *s)
 {
-    (void)s, (void)b, (void)n;
-    return unsupported(c, "fmi2SerializeFMUstate", NO_STATE);
+    if (s == NULL) return;
+    for (size_t i = 0; i < s->ninst && i < ct->ninst; ++i) {
+        component *in = &ct->inst[i];
+        if (s->states[i] != NULL) lib_of(ct, in)->free_state(in->c, &s->states[i]);
+    }
+    free(s->values), free(s->states), free(s);
 }
 
-FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s)
+#define NO_STATE "an FMU inside cannot get and set its state"
+
+FMI2_Export fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *state)
 {
-    (void)s, (void)b, (void)n;
-    return unsupported(c, "fmi2DeSerializeFMUstate", NO_STATE);
+    container *ct = (container *)c;
+    if (ct == NULL || state == NULL) return fmi2Error;
+    if (!has_states(ct, 0)) return refused(ct, "fmi2GetFMUstate", NO_STATE);
+    saved *s = (saved *)*state;
+    int fresh = s == NULL;
+    if (fresh && (s = new_saved(ct)) == NULL) return refused(ct, "fmi2GetFMUstate", "out of memory");
+    fmi2Status status = fmi2OK;
+    for (size_t i = 0; i < ct->ninst && status <= fmi2Warning; ++i) {
+        component *in = &ct->inst[i]; /* a state given back is overwritten in place (FMI 2.0) */
+        status = worst(status, checked(ct, in, "fmi2GetFMUstate", lib_of(ct, in)->get_state(in->c, &s->states[i])));
+    }
+    if (status > fmi2Warning) {
+        if (fresh) free_saved(ct, s);
+        return status;
+    }
+    s->time = ct->time;
+    s->mode = (int)ct->mode;
+    s->last_status = (int)ct->last_status;
+    copy_values(ct, s, 1);
+    *state = s;
+    return status;
+}
+
+FMI2_Export fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state)
+{
+    container *ct = (container *)c;
+    if (ct == NULL) return fmi2Error;
+    saved *s = (saved *)state;
+    if (s == NULL || s->ninst != ct->ninst || s->nvalues != value_count(ct))
+        return refused(ct, "fmi2SetFMUstate", "not a state of this FMU");
+    if (!has_states(ct, 0)) return refused(ct, "fmi2SetFMUstate", NO_STATE);
+    fmi2Status status = fmi2OK;
+    for (size_t i = 0; i < ct->ninst && status <= fmi2Warning; ++i) {
+        component *in = &ct->inst[i];
+        status = worst(status, checked(ct, in, "fmi2SetFMUstate", lib_of(ct, in)->set_state(in->c, s->states[i])));
+    }
+    if (status > fmi2Warning) return status;
+    ct->time = s->time;
+    ct->mode = (enum mode)s->mode;
+    ct->last_status = (fmi2Status)s->last_status;
+    copy_values(ct, s, 0);
+    return status;
+}
+
+FMI2_Export fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *state)
+{
+    container *ct = (container *)c;
+    if (ct == NULL || state == NULL) return fmi2Error;
+    free_saved(ct, (saved *)*state);
+    *state = NULL;
+    return fmi2OK;
+}
+
+/* The serialized state: the magic, the GUID, time, mode, status, the values, then each instance's
+ * serialized state with its length. */
+static size_t header_size(container *ct, size_t nvalues)
+{
+    return sizeof STATE_MAGIC + strlen(ct->guid) + 1 + sizeof(double) + 2 * sizeof(int) + 2 * sizeof(size_t) +
+           nvalues * sizeof(double);
+}
+
+FMI2_Export fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate state, size_t *n)
+{
+    container *ct = (container *)c;
+    saved *s = (saved *)state;
+    if (ct == NULL || n == NULL) return fmi2Error;
+    if (s == NULL || s->ninst != ct->ninst) return refused(ct, "fmi2SerializedFMUstateSize", "not a state of this FMU");
+    if (!has_states(ct, 1)) return refused(ct, "fmi2SerializedFMUstateSize", NO_STATE);
+    size_t total = header_size(ct, s->nvalues);
+    for (size_t i = 0; i < ct->ninst; ++i) {
+        component *in = &ct->inst[i];
+        size_t size = 0;
+        fmi2Status r = lib_of(ct, in)->state_size(in->c, s->states[i], &size);
+        if (r > fmi2Warning) return checked(ct, in, "fmi2SerializedFMUstateSize", r);
+        total += sizeof(size_t) + size;
+    }
+    *n = total;
+    return fmi2OK;
+}
+
+#define PUT(ptr, size)                       \
+    do {                                     \
+        if (at + (size) > n) goto too_small; \
+        memcpy(b + at, (ptr), (size));       \
+        at += (size);                        \
+    } while (0)
+
+FMI2_Export fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte b[], size_t n)
+{
+    container *ct = (container *)c;
+    saved *s = (saved *)state;
+    if (ct == NULL || b == NULL) return fmi2Error;
+    if (s == NULL || s->ninst != ct->ninst) return refused(ct, "fmi2SerializeFMUstate", "not a state of this FMU");
+    if (!has_states(ct, 1)) return refused(ct, "fmi2SerializeFMUstate", NO_STATE);
+    size_t at = 0;
+    PUT(STATE_MAGIC, sizeof STATE_MAGIC);
+    PUT(ct->guid, strlen(ct->guid) + 1);
+    PUT(&s->time, sizeof s->time);
+    PUT(&s->mode, sizeof s->mode);
+    PUT(&s->last_status, sizeof s->last_status);
+    PUT(&s->nvalues, sizeof s->nvalues);
+    PUT(&s->ninst, sizeof s->ninst);
+    PUT(s->values, s->nvalues * sizeof(double));
+    for (size_t i = 0; i < ct->ninst; ++i) {
+        component *in = &ct->inst[i];
+        library *lib = lib_of(ct, in);
+        size_t size = 0;
+        fmi2Status r = lib->state_size(in->c, s->states[i], &size);
+        if (r > fmi2Warning) return checked(ct, in, "fmi2SerializedFMUstateSize", r);
+        PUT(&size, sizeof size);
+        if (at + size > n) goto too_small;
+        r = lib->serialize(in->c, s->states[i], b + at, size);
+        if (r > fmi2Warning) return checked(ct, in, "fmi2SerializeFMUstate", r);
+        at += size;
+    }
+    return fmi2OK;
+too_small:
+    return refused(ct, "fmi2SerializeFMUstate", "the buffer is smaller than fmi2SerializedFMUstateSize said");
+}
+
+#define GET(ptr, size)                           \
+    do {                                         \
+        if (at + (size) > n) goto not_ours;      \
+        memcpy((ptr), b + at, (size));           \
+        at += (size);                            \
+    } while (0)
+
+FMI2_Export fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *state)
+{
+    container *ct = (container *)c;
+    if (ct == NULL || b == NULL || state == NULL) return fmi2Error;
+    if (!has_states(ct, 1)) return refused(ct, "fmi2DeSerializeFMUstate", NO_STATE);
+    size_t at = 0, glen = strlen(ct->guid) + 1;
+    if (n < sizeof STATE_MAGIC + glen || memcmp(b, STATE_MAGIC, sizeof STATE_MAGIC) != 0 ||
+        memcmp(b + sizeof STATE_MAGIC, ct->guid, glen) != 0)
+        return refused(ct, "fmi2DeSerializeFMUstate", "not a state of this FMU (another FMU, or not a state)");
+    at = sizeof STATE_MAGIC + glen;
+    saved *s = new_saved(ct);
+    if (s == NULL) return refused(ct, "fmi2DeSerializeFMUstate", "out of memory");
+    size_t nvalues = 0, ninst = 0;
+    GET(&s->time, sizeof s->time);
+    GET(&s->mode, sizeof s->mode);
+    GET(&s->last_status, sizeof s->last_status);
+    GET(&nvalues, sizeof nvalues);
+    GET(&ninst, sizeof ninst);
+    if (nvalues != s->nvalues || ninst != s->ninst || s->mode < INSTANTIATED || s->mode > TERMINATED) goto not_ours;
+    GET(s->values, nvalues * sizeof(double));
+    for (size_t i = 0; i < ct->ninst; ++i) {
+        component *in = &ct->inst[i];
+        size_t size = 0;
+        GET(&size, sizeof size);
+        if (at + size > n) goto not_ours;
+        fmi2Status r = lib_of(ct, in)->deserialize(in->c, b + at, size, &s->states[i]);
+        if (r > fmi2Warning) {
+            free_saved(ct, s);
+            return checked(ct, in, "fmi2DeSerializeFMUstate", r);
+        }
+        at += size;
+    }
+    *state = s;
+    return fmi2OK;
+not_ours:
+    free_saved(ct, s);
+    return refused(ct, "fmi2DeSerializeFMUstate", "not a state of this FMU (truncated or of another plan)");
 }
 
 FMI2_Export fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
