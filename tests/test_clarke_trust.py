@@ -18,7 +18,7 @@ from towfmu.linear.closed_form import coupled_matrix
 from towfmu.physics.clarke import _MARINER_M, CLARKE_SCATTER, KVLCC2, MARINER, PUBLISHED, clarke_coefficients
 from towfmu.scenario import load_scenario, parse_scenario
 from towfmu.studies.clarke_trust import CLARKE_SAMPLES, clarke_probability, clarke_spec
-from towfmu.studies.parameters import AnalyticModel, model_values
+from towfmu.studies.parameters import AnalyticModel
 from towfmu.studies.uncertainty import draw_samples
 
 REPO = Path(__file__).resolve().parents[1]
@@ -49,7 +49,7 @@ def _one_by_one(sc, spec) -> np.ndarray:
     out = np.empty(len(X))
     for i, x in enumerate(X):
         lead, trail = dict(sc.leading.coefficients()), dict(sc.trailing.coefficients())
-        for name, v in model_values(sc, dict(zip(spec.parameters, x, strict=True))).items():
+        for name, v in dict(zip(spec.parameters, x, strict=True)).items():  # model units, as drawn
             role, coef = name.split(".")
             (lead if role == "leading" else trail)[coef] = float(v)
         A, B = plant_matrices(lead)
@@ -105,8 +105,9 @@ def test_report_carries_it(mariner) -> None:
 
 def test_mariner_verdict_lies_inside_clarkes_error_as_the_docs_say(mariner) -> None:
     """docs/real-units.md quotes the two verdicts and the probability; they are computed here."""
-    published = float(AnalyticModel(_published_mariner_tow()).degree({}))
-    clarke = float(AnalyticModel(mariner).degree({}))
+    per_second = mariner.user_units.factor("rate")  # the models work per L/U
+    published = float(AnalyticModel(_published_mariner_tow()).degree({})) * per_second
+    clarke = float(AnalyticModel(mariner).degree({})) * per_second
     assert published < 0.0 < clarke
     cp = clarke_probability(mariner)
     doc = (REPO / "docs" / "real-units.md").read_text()

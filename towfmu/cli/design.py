@@ -49,22 +49,11 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def summary(result) -> str:  # noqa: ANN001 - a DesignResult
-    """Three lines: the design, pole placement, the best single pole placement."""
+    """Three lines: the design, pole placement, the best single pole placement (in the base's units)."""
+    from towfmu.presentation.studies import design_text
     from towfmu.studies.design_output import design_json
 
-    d = design_json(result)
-    g = ", ".join(f"{k} = {v:.6g}" for k, v in d["controller"]["gains"].items())
-    verdict = "stable everywhere" if d["stable_everywhere"] else "NOT stable everywhere"
-    lines = [f"design: {g}", f"  worst degree of stability {d['worst_degree_of_stability']:+.6f} ({verdict}) at "
-             + ", ".join(f"{k} = {v:g}" for k, v in d["worst_at"].items())
-             + f"; effort {d['effort']:.4f} rad (limit {d['effort_limit']:.4f}, {d['effort_limit_from']})"]  # fmt: skip
-    for key, label in (("pole_placement", "pole placement"), ("best_pole_placement", "best pole placement")):
-        r = d[key]
-        if r is not None:
-            lines.append(f"{label} TC = {r['time_constant']:.6g}: worst {r['worst_degree_of_stability']:+.6f}, "
-                         f"effort {r['effort']:.4f} rad")  # fmt: skip
-    lines.append(f"{d['plants']} plants, {result.seconds:.1f} s")
-    return "\n".join(lines)
+    return design_text(design_json(result), result.seconds)
 
 
 def run(args: argparse.Namespace) -> int:

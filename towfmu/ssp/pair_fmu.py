@@ -170,7 +170,8 @@ def _token(what: str, value: str) -> str:
 
 def container_plan(system: SystemDescription, step_size: float, fmu_dir: Optional[Path] = None) -> ContainerPlan:
     """The container's plan for system (its FMUs in fmu_dir, default towfmu's fmus/), stepping with
-    step_size [s] inside: the data file its runtime reads (see towfmu_container.c)."""
+    step_size [the FMUs' time unit: s, or L/U for the thesis' form] inside: the data file its runtime
+    reads (see towfmu_container.c)."""
     from fmpy import read_model_description
 
     from towfmu.master.coupling import Coupling
@@ -400,8 +401,8 @@ def write_pair_fmu(
     stop_time: Optional[float] = None,
 ) -> Path:
     """Write the whole-tow FMU of system to out (a path ending in .fmu), from the FMUs in
-    fmu_dir (default: towfmu's fmus/); the container's internal step is step_size [s];
-    stop_time [s], if given, goes into its DefaultExperiment."""
+    fmu_dir (default: towfmu's fmus/); the container's internal step is step_size [the FMUs' time
+    unit: s, or L/U for the thesis' form]; stop_time, if given, goes into its DefaultExperiment."""
     from towfmu.fmu.build import LICENSES
 
     out = Path(out)
