@@ -506,3 +506,24 @@ def test_the_state_round_trip_continues_exactly(pairs):
     assert status == ERROR and "truncated" in b.last[2]
     a.free()
     b.free()
+
+
+def test_libcosim_runs_the_whole_tow_fmu(pairs):
+    """A third host (libcosim, C++, its time in integer nanoseconds): y1 after 1 s is fmpy's."""
+    pytest.importorskip("libcosimpy", reason="libcosimpy is not installed (pip install -e .[engines])")
+    import fmpy
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.WARNING)
+    execution = CosimExecution.from_step_size(step_size=int(STEP * 1e9))
+    index = execution.add_local_slave(local_slave=CosimLocalSlave(fmu_path=str(pairs[0.01]), instance_name="pair"))
+    observer = CosimObserver.create_last_value()
+    execution.add_observer(observer=observer)
+    assert execution.simulate_until(target_time=int(1e9))
+    vr = Unzipped(pairs[0.01]).vr["y1"]
+    (y1,) = observer.last_real_values(slave_index=index, variable_references=[vr])
+    ours = fmpy.simulate_fmu(str(pairs[0.01]), stop_time=1.0, step_size=STEP, output=["y1"])
+    assert y1 == ours["y1"][-1] and y1 != 0.0
