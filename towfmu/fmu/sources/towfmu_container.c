@@ -757,7 +757,9 @@ FMI2_Export fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2B
                  t, ct->time);
         return refused(ct, "fmi2DoStep", why);
     }
-    /* n whole internal steps, then the remainder (none when h is a whole number of them but for rounding) */
+    /* n whole internal steps of dt exactly, then the remainder (none when h is a whole number of them
+     * but for rounding: hosts pass h = t_k+1 - t_k, and towfmu's master steps by dt itself, bit for bit;
+     * the FMUs inside then lag the host's time by less than 1e-9 dt a step, within their tolerance) */
     double dt = ct->step;
     double n = floor(h / dt + 1e-9);
     double rest = h - n * dt;
