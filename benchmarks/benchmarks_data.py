@@ -5,7 +5,7 @@
     python benchmarks/accuracy_per_cost.py --json results/accuracy_per_cost.json
     python benchmarks/region_speed.py --cosim-only --json results/region_speed.json
     python benchmarks/ecos_host_speed.py --json results/ecos_host_speed.json
-    python benchmarks/explore_speed.py --json results/explore_speed.json
+    python benchmarks/explore_speed.py --browser --json results/explore_speed.json
     # optional, the region map before issue 14 (the code at tag layout-v1, same FMUs):
     #   git archive layout-v1 | tar -x -C /tmp/before && cp fmus/*.fmu /tmp/before/fmus/
     #   PYTHONPATH=/tmp/before python benchmarks/region_speed.py --cosim-only --json results/region_speed_before.json
@@ -122,6 +122,9 @@ def rows_of(data: Dict[str, Optional[dict]]) -> List[tuple]:
                 (f"towfmu explore, {name}: margins, redrawn when the controls rest (median)",
                  f"{fig['margins_ms']:.0f} ms", "", ""),
             ]  # fmt: skip
+            if "browser_change_ms" in fig:
+                rows.append((f"towfmu explore, {name}: in chromium, a typed TC to the redrawn verdict (median)",
+                             f"{fig['browser_change_ms']:.0f} ms", "", ""))  # fmt: skip
     return rows
 
 
