@@ -250,3 +250,12 @@ def test_the_server_serves_its_own_scripts_warns_for_another_host_and_stops_on_c
     assert info["returncode"] in (0, 130)
     err = info["process"].stderr.read()
     assert "warning: --host 0.0.0.0: the explorer is reachable from other machines" in err
+
+
+def test_a_simulation_that_cannot_run_says_why_in_one_line(tmp_path):
+    from towfmu.explore.simulation import SimulationRun
+
+    out = {}
+    run = SimulationRun(_short("unstable").export_json(), lambda f: None, out.update, str(tmp_path / "no_fmus"))
+    run.wait(60)
+    assert "error" in out and "\n" not in out["error"] and "FMU" in out["error"], out

@@ -78,8 +78,19 @@ def _explore(args: argparse.Namespace) -> int:
 
         loop.add_callback(lambda: webbrowser.open(url))
     started = time.monotonic()
-    loop.start()
-    print(f"stopped after {time.monotonic() - started:.0f} s", file=sys.stderr)
+    try:
+        loop.start()
+    finally:
+        from towfmu.explore.simulation import SimulationRun
+
+        SimulationRun.cancel_all()  # a simulation still running stops at its next macro step
+    signum = interrupts.pending()
+    if signum is not None:
+        from towfmu.errors import Interrupted
+
+        exc = Interrupted(signum, None, "serving the explorer")
+        exc.summary = f"the explorer stopped after serving {url} for {time.monotonic() - started:.0f} s"
+        raise exc
     return EXIT_OK
 
 

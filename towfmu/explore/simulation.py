@@ -29,6 +29,8 @@ __all__ = ["SimulationRun", "main"]
 
 #: Seconds between two progress lines of the child.
 PROGRESS_EVERY = 0.1
+#: The runs of this process not yet ended.
+_RUNNING: set[SimulationRun] = set()
 
 
 class SimulationRun:
@@ -52,8 +54,15 @@ class SimulationRun:
             cmd.append(str(fmu_dir))
         self.process = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
         self.cancelled = False
+        _RUNNING.add(self)
         self._thread = threading.Thread(target=self._watch, daemon=True)
         self._thread.start()
+
+    @staticmethod
+    def cancel_all() -> None:
+        """Cancel every run of this process still going (the server is stopping)."""
+        for run in list(_RUNNING):
+            run.cancel()
 
     def cancel(self) -> None:
         """Ask the run to stop (SIGINT: the master's interrupt flag); the rows so far are kept."""
@@ -77,6 +86,7 @@ class SimulationRun:
         try:
             self.on_done(self._result(code, err))
         finally:
+            _RUNNING.discard(self)
             self._tmp.cleanup()
 
     def _result(self, code: int, err: str) -> dict[str, Any]:
@@ -109,8 +119,14 @@ def main(argv: Optional[list[str]] = None) -> int:
                 last[0] = now
                 print(f"progress {t!r} {stop!r}", flush=True)
 
+        from towfmu.errors import TowfmuError
+
         fmu_dir = args[2] if len(args) > 2 else None
-        result = simulate(args[0], fmu_dir=fmu_dir, progress=progress)
+        try:
+            result = simulate(args[0], fmu_dir=fmu_dir, progress=progress)
+        except TowfmuError as exc:  # FMUs missing, a bad scenario: one line for the page
+            print(" ".join(str(exc).split()), file=sys.stderr, flush=True)
+            leave(1)
         meta = {"completed": bool(result.completed), "message": str(result.message)}
         tmp = args[1] + ".part.npz"
         np.savez(tmp, time=np.asarray(result.time), meta=np.array(json.dumps(meta)),
