@@ -259,3 +259,35 @@ def test_a_simulation_that_cannot_run_says_why_in_one_line(tmp_path):
     run = SimulationRun(_short("unstable").export_json(), lambda f: None, out.update, str(tmp_path / "no_fmus"))
     run.wait(60)
     assert "error" in out and "\n" not in out["error"] and "FMU" in out["error"], out
+
+
+def test_the_same_tow_in_three_units_gives_the_same_page():
+    """tests/test_units_boundary.py's tow written nondimensionally and in SI at two scales: the same
+    controls, verdict, path and map, each in its units (the test's own table of factors)."""
+    from test_units_boundary import ND, VARIANTS, scenario_dict
+
+    pages = {}
+    for v in VARIANTS:
+        ex = Explorer(parse_scenario(scenario_dict(v)))
+        ex.set_values({"tc": 1.1 * v.factor("time"), "length": 1.3 * v.factor("length")})
+        x, lam = ex.path("length", 9)
+        m = ex.stability_map("tc", "xp2", 7)
+        pages[v] = (ex, x, lam, m)
+    ex0, x0, lam0, m0 = pages[ND]
+    for v, (ex, x, lam, m) in pages.items():
+        kinds = {"tc": "time", "tension": "force", "length": "length", "xp1": "length", "xp2": "length"}
+        for name, kind in kinds.items():
+            c, c0 = ex.controls[name], ex0.controls[name]
+            if name != "xp2":  # the trailing ship's own length sets the xp2 range
+                assert (c.start, c.end) == pytest.approx((c0.start * v.factor(kind), c0.end * v.factor(kind)), rel=1e-9)
+            assert ex.values[name] == pytest.approx(ex0.values[name] * v.factor(kind), rel=1e-12)
+        r = v.factor("rate")
+        assert ex.verdict().degree == pytest.approx(ex0.verdict().degree * r, rel=1e-9)
+        assert ex.verdict().verdict == ex0.verdict().verdict
+        assert x == pytest.approx(x0 * v.factor("length"), rel=1e-12)
+        assert lam.real == pytest.approx(lam0.real * r, rel=1e-7, abs=1e-12 * r)
+        assert m.x == pytest.approx(m0.x * v.factor("time"), rel=1e-12)
+        if v is not ND and v.L2 == v.L:
+            assert m.degree == pytest.approx(m0.degree * r, rel=1e-7, abs=1e-12 * r)
+        assert ex.verdict().text.split(":")[0] == ex0.verdict().text.split(":")[0]
+        assert ex.verdict().text.endswith(" 1/s" if v.si else " per L/U")

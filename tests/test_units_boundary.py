@@ -666,6 +666,11 @@ NOT_ABOUT_A_TOW = {
     "ship": "one ship's coefficients from its particulars (always SI in, prime out)",
     "rudder": "a rudder's coefficients from a turning test",
 }
+#: Commands whose answers are an interactive page, not files: compared across the three units by
+#: their own test (named).
+COMPARED_ELSEWHERE = {
+    "explore": "tests/test_explore.py::test_the_same_tow_in_three_units_gives_the_same_page",
+}
 
 
 def test_every_command_is_in_the_table() -> None:
@@ -674,7 +679,7 @@ def test_every_command_is_in_the_table() -> None:
     from towfmu.cli.main import COMMANDS as CLI
 
     pending: set[str] = set()
-    assert set(CLI) == {c.split(":")[0] for c in COMMANDS} | set(NOT_ABOUT_A_TOW) | pending
+    assert set(CLI) == {c.split(":")[0] for c in COMMANDS} | set(NOT_ABOUT_A_TOW) | set(COMPARED_ELSEWHERE) | pending
     assert not pending, f"commands not yet compared across units: {sorted(pending)}"
 
 
