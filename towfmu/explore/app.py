@@ -340,11 +340,29 @@ def make_document(doc: Any, base: Explorer, fmu_dir: Optional[str] = None,
     sel_y.on_change("value", on_axes)
 
     # ------------------------------------------------------------------ simulate
+    def on_loop(callback: Callable[[], None]) -> None:
+        """Run ``callback`` on the document's loop (from the simulation's reader thread); a closed
+        session cancels the run instead."""
+        try:
+            doc.add_next_tick_callback(callback)
+        except Exception:  # noqa: BLE001 - the session has gone: nobody to show the run to
+            run = state["run"]
+            if run is not None:
+                run.cancel()
+
     def sim_progress(fraction: float) -> None:
-        doc.add_next_tick_callback(partial(_set, progress, _progress_html(fraction, f"running: {fraction:.0%}")))
+        on_loop(partial(_set, progress, _progress_html(fraction, f"running: {fraction:.0%}")))
 
     def sim_done(result: dict[str, Any]) -> None:
-        doc.add_next_tick_callback(partial(show_result, result))
+        on_loop(partial(show_result, result))
+
+    def session_closed(context: Any) -> None:
+        run = state["run"]
+        if run is not None:
+            run.cancel()
+
+    if getattr(doc, "session_context", None) is not None:
+        doc.on_session_destroyed(session_closed)
 
     def show_result(result: dict[str, Any]) -> None:
         state["run"] = None
