@@ -28,7 +28,7 @@ input.value = arguments[1];
 input.dispatchEvent(new Event('change', {bubbles: true}));
 """
 CLICK_BUTTON_JS = "arguments[0].shadowRoot.querySelector('button').click();"
-ROWS_JS = "return Bokeh.documents[0].get_model_by_name(arguments[0]).data[arguments[1]].length;"
+ROWS_JS = "const d = Bokeh.documents[0].get_model_by_name(arguments[0]).data; return [d.label, d.xs[0].length];"
 POINT_JS = "const d = Bokeh.documents[0].get_model_by_name('map-point').data; return [d.x[0], d.y[0]];"
 
 
@@ -83,8 +83,9 @@ def test_unstable_in_the_browser(driver, tmp_path):
             60,
         )
         assert status == "done: completed", status
-        n = driver.execute_script(ROWS_JS, "sim-y1", "t")
-        assert n == int(round(sc.simulation.stop_time / sc.simulation.output_interval)) + 1
+        labels, n = driver.execute_script(ROWS_JS, "sim-offsets")
+        assert labels == ["y1", "y2"] and n == int(round(sc.simulation.stop_time / sc.simulation.output_interval)) + 1
+        assert driver.execute_script(ROWS_JS, "sim-towline angle")[0] == ["gamma"]
         # click the map: the point and the URL move to where it was clicked
         before = driver.execute_script(POINT_JS)
         from selenium.webdriver.common.action_chains import ActionChains

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import copy
 import html
+import re
 from collections.abc import Callable
 from functools import partial
 from typing import Any, Optional
@@ -20,7 +21,6 @@ import numpy as np
 
 from towfmu.errors import FieldError, ScenarioError
 from towfmu.explore.state import MAP_POINTS, Explorer
-from towfmu.physics.units import SIGNAL_KINDS
 from towfmu.presentation.quantities import SYMBOLS
 
 __all__ = ["MARGINS_DELAY_MS", "make_document", "query_values"]
@@ -28,8 +28,10 @@ __all__ = ["MARGINS_DELAY_MS", "make_document", "query_values"]
 #: After a change, how long the controls must rest before the margins (~0.2 s) are recomputed [ms].
 MARGINS_DELAY_MS = 120
 #: The simulation's plots: title -> signals.
-SIM_PLOTS = {"offsets": ("y1", "y2"), "headings": ("psi1", "psi2"), "rudder": ("delta",), "towline angle": ("gamma",)}
-_COLOURS = ("#1f77b4", "#d62728")
+#: The simulation's plots: title -> (the pattern of the signals it shows, any number of ships, their kind).
+SIM_PLOTS = {"offsets": (r"y\d+", "length"), "headings": (r"psi\d+", "angle"), "rudder": (r"delta", "angle"),
+             "towline angle": (r"gamma\d*", "angle")}  # fmt: skip
+_COLOURS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
 #: A hidden anchor in the page to download a text (the export) as a file.
 _DOWNLOAD_JS = """
 const text = src.data.text[0];
@@ -175,13 +177,11 @@ def make_document(doc: Any, base: Explorer, fmu_dir: Optional[str] = None,
     sim_srcs: dict[str, Any] = {}
     sim_figs = []
     t_unit = "s" if units.si else "L/U"
-    for label, sigs in SIM_PLOTS.items():
-        unit = units.unit(SIGNAL_KINDS[sigs[0]])
-        f = figure(width=340, height=200, title=label, css_classes=["sim-plot"], x_axis_label=f"time [{t_unit}]", y_axis_label=f"[{unit}]",
-                   tools="pan,wheel_zoom,box_zoom,reset,save")  # fmt: skip
-        for k, s in enumerate(sigs):
-            sim_srcs[s] = ColumnDataSource({"t": [], "v": []}, name=f"sim-{s}")
-            f.line("t", "v", source=sim_srcs[s], color=_COLOURS[k], legend_label=s, line_width=1.5)
+    for label, (_pattern, kind) in SIM_PLOTS.items():
+        f = figure(width=340, height=200, title=label, css_classes=["sim-plot"], x_axis_label=f"time [{t_unit}]",
+                   y_axis_label=f"[{units.unit(kind)}]", tools="pan,wheel_zoom,box_zoom,reset,save")  # fmt: skip
+        sim_srcs[label] = ColumnDataSource({"xs": [], "ys": [], "color": [], "label": []}, name=f"sim-{label}")
+        f.multi_line("xs", "ys", source=sim_srcs[label], color="color", legend_field="label", line_width=1.5)
         f.legend.label_text_font_size = "8pt"
         f.legend.location = "top_left"
         sim_figs.append(f)
@@ -371,8 +371,10 @@ def make_document(doc: Any, base: Explorer, fmu_dir: Optional[str] = None,
             progress.text = _progress_html(0.0, f"simulation failed: {result['error']}")
             return
         t = result["time"].tolist()
-        for s, src in sim_srcs.items():
-            src.data = {"t": t, "v": result["signals"][s].tolist()}
+        for label, src in sim_srcs.items():
+            names = sorted((n for n in result["signals"] if re.fullmatch(SIM_PLOTS[label][0], n)), key=_natural)
+            src.data = {"xs": [t] * len(names), "ys": [result["signals"][n].tolist() for n in names],
+                        "color": [_COLOURS[k % len(_COLOURS)] for k in range(len(names))], "label": names}  # fmt: skip
         f = 1.0 if result["completed"] else (len(t) and t[-1] / max(ex.scenario.simulation.stop_time, 1e-300))
         text = f"done: {result['message']}" if result["completed"] else f"stopped: {result['message']}"
         progress.text = _progress_html(float(f), text)
@@ -417,6 +419,12 @@ def make_document(doc: Any, base: Explorer, fmu_dir: Optional[str] = None,
     draw_map()
     draw_margins()
     publish()
+
+
+def _natural(name: str) -> tuple[str, int]:
+    """``y2`` before ``y10``."""
+    m = re.fullmatch(r"(\D+)(\d*)", name)
+    return (m.group(1), int(m.group(2) or 0)) if m else (name, 0)
 
 
 def _set(div: Any, text: str) -> None:
