@@ -291,3 +291,14 @@ def test_the_same_tow_in_three_units_gives_the_same_page():
             assert m.degree == pytest.approx(m0.degree * r, rel=1e-7, abs=1e-12 * r)
         assert ex.verdict().text.split(":")[0] == ex0.verdict().text.split(":")[0]
         assert ex.verdict().text.endswith(" 1/s" if v.si else " per L/U")
+
+
+def test_si_export_keeps_the_values_in_si_and_reads_back_to_the_same_verdict(tug):
+    ex = Explorer(tug.original)
+    ex.set_values({"tension": 150000, "length": 180, "speed": 3.5, "tc": 12})
+    data = json.loads(ex.export_json())
+    assert data["units"] == "SI" and data["speed"] == 3.5 and data["controller"]["time_constant"] == 12
+    assert data["towline"]["tension"] == 150000 and data["towline"]["length"] == 180
+    again = Explorer(parse_scenario(data))
+    assert again.verdict().degree == pytest.approx(ex.verdict().degree, rel=1e-12)
+    assert again.values == pytest.approx(ex.values, rel=1e-12)
