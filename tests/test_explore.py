@@ -302,3 +302,18 @@ def test_si_export_keeps_the_values_in_si_and_reads_back_to_the_same_verdict(tug
     again = Explorer(parse_scenario(data))
     assert again.verdict().degree == pytest.approx(ex.verdict().degree, rel=1e-12)
     assert again.values == pytest.approx(ex.values, rel=1e-12)
+
+
+def test_a_port_in_use_is_one_line_and_exit_2():
+    import socket
+
+    with socket.socket() as s:
+        s.bind(("127.0.0.1", 0))
+        s.listen()
+        port = s.getsockname()[1]
+        r = subprocess.run([sys.executable, "-m", "towfmu", "explore", "unstable", "--port", str(port), "--no-browser"],
+                           capture_output=True, text=True, timeout=60)  # fmt: skip
+    assert (
+        r.returncode == 2
+        and r.stderr.strip() == f"error: --port: cannot listen on 127.0.0.1:{port}: Address already in use"
+    )
