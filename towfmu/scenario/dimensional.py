@@ -31,6 +31,13 @@
 - ``simulation``: ``stop_time``, ``step_size``, ``output_interval`` [s], ``master``; the step defaults
   to 0.01 L/U, the stop time to 200 L/U rounded to whole steps.
 
+A chain (``"ships"`` a list, leading first, and ``"towlines"`` a list of N - 1 lines, see
+:mod:`towfmu.scenario.schema`) takes the same entries; ``initial`` then takes y1 .. yN (and psiK_deg,
+rK_deg_s). Instead of each line's ``tension`` a chain (or a pair) may give each towed ship's calm-water
+``resistance`` [N] (every ship but the leading one): line j's tension is then the resistance of
+everything astern of it (the sum over ships j + 1 .. N). Either every line has its tension or every
+towed ship its resistance. The normalised source keeps the tensions.
+
 The pair is made nondimensional on the leading ship's length L1 with the speed U and density rho
 (:class:`towfmu.physics.units.Scale`); the trailing ship's prime coefficients are rescaled exactly
 from its own length by powers of L2/L1 (:func:`towfmu.physics.units.rescale_coefficients`).
@@ -44,7 +51,7 @@ from collections.abc import Mapping
 from typing import TYPE_CHECKING, Any
 
 from towfmu.errors import ScenarioError
-from towfmu.names import GAIN_NAMES, STATE_NAMES
+from towfmu.names import GAIN_NAMES, chain_state_names
 from towfmu.physics.clarke import Particulars, clarke_coefficients
 from towfmu.physics.resistance import resistance_from_particulars, resistance_from_prime_mass
 from towfmu.physics.ships import HULL_COEFFICIENT_NAMES, RUDDER_COEFFICIENT_NAMES, ShipData
@@ -60,7 +67,13 @@ from towfmu.physics.units import (
 )
 from towfmu.scenario import sections
 from towfmu.scenario.quantities import quantity
-from towfmu.scenario.sanity import ScenarioWarning, clarke_warnings, froude_warnings, tension_warning
+from towfmu.scenario.sanity import (
+    ScenarioWarning,
+    chain_tension_warning,
+    clarke_warnings,
+    froude_warnings,
+    tension_warning,
+)
 from towfmu.scenario.validation import PLAIN_TEXT, check_object, join, type_name
 from towfmu.scenario.validation import number as _plain_number
 
@@ -69,9 +82,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
 TOP_KEYS = (
     "name", "description", "units", "speed", "speed_knots", "water_density",
-    "ships", "towline", "controller", "initial", "simulation",
+    "ships", "towline", "towlines", "controller", "initial", "simulation",
 )  # fmt: skip
-_SHIP_KEYS = ("name", "particulars", "length", "coefficient_length", "coefficients", "rudder")
+_SHIP_KEYS = ("name", "particulars", "length", "coefficient_length", "coefficients", "rudder", "resistance")
 _PARTICULARS = ("length", "beam", "draught", "block_coefficient", "gyration_radius")
 _TURNING_KEYS = ("turning_radius", "rudder_angle", "rudder_angle_deg", "ndelta_over_ydelta")
 #: The rudder's particulars (MMG standard method, :mod:`towfmu.control.mmg_rudder`) and their kinds.
@@ -166,10 +179,17 @@ def _ship(value: Any, path: str, role: str, notes: list[ScenarioWarning]) -> tup
         base_ship = sections.parse_ship(raw, cpath, "trailing")  # the nondimensional reader of coefficients
         coeffs = {k: getattr(base_ship, k) for k in HULL_COEFFICIENT_NAMES}
         entry = {"name": name, "length": length, "coefficient_length": coefficient_length, "coefficients": dict(coeffs)}
+    if "resistance" in obj:
+        if role == "leading":
+            raise ScenarioError(join(path, "resistance"), "the leading ship tows; give the towed ships' resistance")
+        entry["resistance"] = _positive(obj, "resistance", path, kind="force")
     rudder: dict[str, float] = {}
     if "rudder" in obj:
         if role != "leading":
-            raise ScenarioError(join(path, "rudder"), "the trailing ship has no rudder in the model")
+            why = (
+                "the trailing ship has no rudder" if path == "ships.trailing" else "only the leading ship has a rudder"
+            )
+            raise ScenarioError(join(path, "rudder"), f"{why} in the model")
         rudder, entry["rudder"] = _rudder(obj["rudder"], join(path, "rudder"), coeffs, coefficient_length, length)
     elif role == "leading":
         raise ScenarioError(join(path, "rudder"), "missing (the leading ship carries the rudder)")
@@ -264,44 +284,65 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> dict[str, A
     units = obj.get("units")
     if units != "SI":
         raise ScenarioError("units", f'must be "SI" (or absent for the thesis\' nondimensional form), got {units!r}')
-    for key in ("ships", "towline", "controller"):
-        if key not in obj:
-            raise ScenarioError(key, "missing")
-    ships = check_object(obj["ships"], "ships", ("leading", "trailing"))
-    for key in ("leading", "trailing"):
-        if key not in ships:
-            raise ScenarioError(f"ships.{key}", "missing")
-    notes: list[ScenarioWarning] = []
-    lead, L1, c1, lead_entry = _ship(ships["leading"], "ships.leading", "leading", notes)
-    trail, L2, c2, trail_entry = _ship(ships["trailing"], "ships.trailing", "trailing", notes)
-    scale = _scale(obj, L1)
-    # The pair on the leading ship's length: exact powers of the length ratio.
-    lead_nd = ShipData(**rescale_coefficients(lead.coefficients(), c1, L1), name=lead.name)
-    trail_nd = ShipData(**rescale_coefficients(trail.coefficients(), c2, L1), name=trail.name)
-    for role, ship in (("leading", lead_nd), ("trailing", trail_nd)):
-        try:
-            sections.parse_ship(ship.coefficients() | {"name": ship.name}, f"ships.{role}", role)
-        except ScenarioError as exc:
-            raise ScenarioError(f"ships.{role}", exc.reason) from None
+    from towfmu.scenario.schema import chain_lists  # the pair form or the chain form, one reader
 
-    tpath = "towline"
-    tobj = check_object(obj["towline"], tpath, ("tension", "length", "attachment_leading", "attachment_trailing"))
-    tension = _positive(tobj, "tension", tpath, kind="force")
-    length = _positive(tobj, "length", tpath, kind="length")
-    attach = {}
-    for key, own in (("attachment_leading", L1), ("attachment_trailing", L2)):
-        x = quantity(tobj[key], "length", join(tpath, key)) if key in tobj else 0.5 * own
-        if not 0.0 <= x <= own:
-            raise ScenarioError(
-                join(tpath, key), f"must be in [0, {own:g}] m from amidships (the ship's length), got {x:g}"
+    ship_entries, line_entries = chain_lists(obj)
+    if "controller" not in obj:
+        raise ScenarioError("controller", "missing")
+    n = len(ship_entries)
+    notes: list[ScenarioWarning] = []
+    read = [_ship(v, path, "leading" if k == 0 else "trailing", notes) for k, (path, v) in enumerate(ship_entries)]
+    lengths = tuple(r[1] for r in read)
+    scale = _scale(obj, lengths[0])
+    # The chain on the leading ship's length: exact powers of the length ratios.
+    ships_nd = []
+    for k, ((path, _), (ship, _own, c, _entry)) in enumerate(zip(ship_entries, read, strict=True)):
+        nd = ShipData(**rescale_coefficients(ship.coefficients(), c, lengths[0]), name=ship.name)
+        role = "leading" if k == 0 else "trailing"
+        try:
+            sections.parse_ship(nd.coefficients() | {"name": nd.name}, path, role)
+        except ScenarioError as exc:
+            raise ScenarioError(path, exc.reason) from None
+        ships_nd.append(nd)
+    entries = [r[3] for r in read]
+
+    resistances = [e.pop("resistance", None) for e in entries]
+    by_resistance = any(r is not None for r in resistances)
+    towlines = []
+    line_sources = []
+    tensions = []
+    for j, (tpath, tval) in enumerate(line_entries):
+        tobj = check_object(tval, tpath, ("tension", "length", "attachment_leading", "attachment_trailing"))
+        if by_resistance:
+            if "tension" in tobj:
+                raise ScenarioError(join(tpath, "tension"), "give each line's tension or each towed ship's "
+                                    "resistance, not both")  # fmt: skip
+            missing = [ship_entries[k][0] for k in range(1, n) if resistances[k] is None]
+            if missing:
+                raise ScenarioError(join(missing[0], "resistance"), "missing (every towed ship's resistance, "
+                                    "or every line's tension)")  # fmt: skip
+            tension = sum(resistances[k] for k in range(j + 1, n))  # everything astern of line j
+        else:
+            tension = _positive(tobj, "tension", tpath, kind="force")
+        length = _positive(tobj, "length", tpath, kind="length")
+        attach = {}
+        for key, own in (("attachment_leading", lengths[j]), ("attachment_trailing", lengths[j + 1])):
+            x = quantity(tobj[key], "length", join(tpath, key)) if key in tobj else 0.5 * own
+            if not 0.0 <= x <= own:
+                raise ScenarioError(
+                    join(tpath, key), f"must be in [0, {own:g}] m from amidships (the ship's length), got {x:g}"
+                )
+            attach[key] = x
+        towlines.append(
+            sections.Towline(
+                scale.from_si(tension, "N"),
+                scale.from_si(length, "m"),
+                scale.from_si(attach["attachment_leading"], "m"),
+                scale.from_si(attach["attachment_trailing"], "m"),
             )
-        attach[key] = x
-    towline = sections.Towline(
-        scale.from_si(tension, "N"),
-        scale.from_si(length, "m"),
-        scale.from_si(attach["attachment_leading"], "m"),
-        scale.from_si(attach["attachment_trailing"], "m"),
-    )
+        )
+        tensions.append(tension)
+        line_sources.append({"tension": tension, "length": length, **attach})
 
     cpath = "controller"
     cobj = check_object(obj["controller"], cpath, ("time_constant", "gains", "rudder_limit", "rudder_limit_deg"))
@@ -329,57 +370,74 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> dict[str, A
         ctl_entry["gains"] = si
 
     ipath = "initial"
-    keys = [*STATE_NAMES, *(f"psi{i}_deg" for i in "12"), *(f"r{i}_deg_s" for i in "12")]
+    names = chain_state_names(n)
+    nums = [str(k) for k in range(1, n + 1)]
+    keys = [*names, *(f"psi{i}_deg" for i in nums), *(f"r{i}_deg_s" for i in nums)]
     iobj = check_object(obj.get("initial", {}), ipath, keys)
     initial_si: dict[str, float] = {}
-    for s in STATE_NAMES:
+    for s in names:
         if s.startswith("psi"):
             initial_si[s] = _angle_or_deg(iobj, s, ipath, f"{s}_deg", "angle")
         elif s.startswith("r"):
             initial_si[s] = _angle_or_deg(iobj, s, ipath, f"{s}_deg_s", "yaw_rate")
         else:
-            kind = STATE_KINDS[s[:-1]]
+            kind = STATE_KINDS[s.rstrip("0123456789")]
             initial_si[s] = quantity(iobj[s], kind, join(ipath, s)) if s in iobj else 0.0
-    initial = {s: scale.from_si(v, STATE_UNITS[s[:-1]]) for s, v in initial_si.items()}
+    initial = {s: scale.from_si(v, STATE_UNITS[s.rstrip("0123456789")]) for s, v in initial_si.items()}
 
     simulation = _simulation(obj.get("simulation", {}), scale)
-    sections.check_towline_angle(initial, towline)
+    sections.check_towline_angles(initial, tuple(towlines))
     source = {
         "name": name,
         "description": description,
         "units": "SI",
         "speed": scale.speed,
         "water_density": scale.density,
-        "ships": {"leading": lead_entry, "trailing": trail_entry},
-        "towline": {"tension": tension, "length": length, **attach},
-        "controller": ctl_entry,
-        "initial": initial_si,
-        "simulation": dataclasses.asdict(simulation),
     }
+    if n == 2:  # a 2-chain is written in the pair form
+        source["ships"] = {"leading": entries[0], "trailing": entries[1]}
+        source["towline"] = line_sources[0]
+    else:
+        source["ships"] = entries
+        source["towlines"] = line_sources
+    source |= {"controller": ctl_entry, "initial": initial_si, "simulation": dataclasses.asdict(simulation)}
     return dict(
-        name=name, description=description, leading=lead_nd, trailing=trail_nd, towline=towline,
+        name=name, description=description, ships=tuple(ships_nd), towlines=tuple(towlines),
         controller=controller, initial=initial, simulation=simulation, source=source,
-        scale=scale, units="SI", ship_lengths=(L1, L2),
-        warnings=tuple(notes + _sanity(obj, scale, tension, (lead_entry, L1), (trail_entry, L2, trail, c2))),
+        scale=scale, units="SI", ship_lengths=lengths,
+        warnings=tuple(notes + _sanity(obj, scale, tensions, ship_entries, read, by_resistance)),
     )  # fmt: skip
 
 
-def _sanity(obj: Mapping[str, Any], scale: Scale, tension: float, lead: tuple, trail: tuple) -> list[ScenarioWarning]:
-    """The Froude numbers of both ships and the tension against the towed ship's resistance
-    (:mod:`towfmu.scenario.sanity`); lead: (entry, L1), trail: (entry, L2, ship, coefficient length)."""
-    lead_entry, L1 = lead
-    trail_entry, L2, trail_ship, c2 = trail
+def _sanity(
+    obj: Mapping[str, Any], scale: Scale, tensions: list[float], ship_entries: list, read: list, by_resistance: bool
+) -> list[ScenarioWarning]:
+    """The Froude numbers of every ship and each line's tension against the estimated resistance of
+    everything astern of it (:mod:`towfmu.scenario.sanity`; none when the tensions come from given
+    resistances); read: per ship (ship, length, coefficient length, entry)."""
     speed_field = "speed_knots" if "speed_knots" in obj else "speed"
-    ships = {"leading": (lead_entry["name"], L1), "trailing": (trail_entry["name"], L2)}
+    pair = ship_entries[0][0] == "ships.leading"
+    roles = ("leading", "trailing") if pair else tuple(f"ship {k + 1}" for k in range(len(read)))
+    ships = {role: (r[3]["name"], r[1]) for role, r in zip(roles, read, strict=True)}
     out = froude_warnings(speed_field, scale.speed, ships)
+    if by_resistance:
+        return out
     U, rho = scale.speed, scale.density
-    p = trail_entry.get("particulars")
-    if p is not None:
-        est = resistance_from_particulars(U, rho, p["length"], p["beam"], p["draught"], p["block_coefficient"])
-    else:
-        m_own = rescale_coefficients({"m": trail_ship.m}, c2, L2)["m"]
-        est = resistance_from_prime_mass(U, rho, L2, m_own)
-    return out + tension_warning(tension, U, trail_entry["name"], est)
+    estimates = []
+    for ship, own, c, entry in read:
+        p = entry.get("particulars")
+        if p is not None:
+            est = resistance_from_particulars(U, rho, p["length"], p["beam"], p["draught"], p["block_coefficient"])
+        else:
+            m_own = rescale_coefficients({"m": ship.m}, c, own)["m"]
+            est = resistance_from_prime_mass(U, rho, own, m_own)
+        estimates.append(est)
+    if pair:
+        return out + tension_warning(tensions[0], U, read[1][3]["name"], estimates[1])
+    for j, tension in enumerate(tensions):
+        astern = [r[3]["name"] for r in read[j + 1 :]]
+        out += chain_tension_warning(tension, U, f"towlines[{j}].tension", astern, estimates[j + 1 :])
+    return out
 
 
 def _simulation(value: Any, scale: Scale):
@@ -396,24 +454,31 @@ def si_source(scenario: Scenario) -> dict[str, Any]:
     """The SI scenario dict of an SI Scenario's current (nondimensional) fields, for re-validation after
     changes: both ships by ``length`` and prime ``coefficients`` on the reference length."""
     sc = scenario.scale
-    L1, L2 = scenario.ship_lengths
-    out = {k: v for k, v in scenario.source.items() if k not in ("ships", "towline", "controller", "initial")}
-    ships = {}
-    for role, ship, own in (("leading", scenario.leading, L1), ("trailing", scenario.trailing, L2)):
+    out = {k: v for k, v in scenario.source.items()
+           if k not in ("ships", "towline", "towlines", "controller", "initial")}  # fmt: skip
+    ships = []
+    for k, (ship, own) in enumerate(zip(scenario.ships, scenario.ship_lengths, strict=True)):
         c = ship.coefficients()
         entry: dict[str, Any] = {"name": ship.name, "length": own, "coefficient_length": sc.length}
-        entry["coefficients"] = {k: c[k] for k in HULL_COEFFICIENT_NAMES}
-        if role == "leading":
+        entry["coefficients"] = {key: c[key] for key in HULL_COEFFICIENT_NAMES}
+        if k == 0:
             entry["rudder"] = {"Ydelta": c["Ydelta"], "Ndelta": c["Ndelta"]}
-        ships[role] = entry
-    out["ships"] = ships
-    tow = scenario.towline
-    out["towline"] = {
-        "tension": sc.to_si(tow.tension, "N"),
-        "length": sc.to_si(tow.length, "m"),
-        "attachment_leading": sc.to_si(tow.attachment_leading, "m"),
-        "attachment_trailing": sc.to_si(tow.attachment_trailing, "m"),
-    }
+        ships.append(entry)
+    lines = [
+        {
+            "tension": sc.to_si(tow.tension, "N"),
+            "length": sc.to_si(tow.length, "m"),
+            "attachment_leading": sc.to_si(tow.attachment_leading, "m"),
+            "attachment_trailing": sc.to_si(tow.attachment_trailing, "m"),
+        }
+        for tow in scenario.towlines
+    ]
+    if len(ships) == 2:
+        out["ships"] = {"leading": ships[0], "trailing": ships[1]}
+        out["towline"] = lines[0]
+    else:
+        out["ships"] = ships
+        out["towlines"] = lines
     c = scenario.controller
     ctl: dict[str, Any] = {"rudder_limit": c.rudder_limit}
     if c.gains is None:
@@ -423,7 +488,7 @@ def si_source(scenario: Scenario) -> dict[str, Any]:
             k: sc.to_si(g, GAIN_UNITS[k]) for k, g in zip(("k_psi", "k_v", "k_r", "k_y"), c.gains, strict=True)
         }
     out["controller"] = ctl
-    out["initial"] = {s: sc.to_si(v, STATE_UNITS[s[:-1]]) for s, v in scenario.initial.items()}
+    out["initial"] = {s: sc.to_si(v, STATE_UNITS[s.rstrip("0123456789")]) for s, v in scenario.initial.items()}
     out["simulation"] = dataclasses.asdict(scenario.simulation)
     return out
 

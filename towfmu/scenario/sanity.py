@@ -27,6 +27,7 @@ __all__ = [
     "ScenarioWarning",
     "clarke_warnings",
     "froude_warnings",
+    "chain_tension_warning",
     "tension_warning",
 ]
 
@@ -107,6 +108,28 @@ def tension_warning(tension: float, speed: float, name: str, estimate: Resistanc
         "basis": estimate.basis,
     }
     return [ScenarioWarning("towline.tension", code, message, values)]
+
+
+def chain_tension_warning(
+    tension: float, speed: float, field: str, names: list[str], estimates: list[Resistance]
+) -> list[ScenarioWarning]:
+    """A chain's line: a warning when its tension [N] is outside :data:`TENSION_BAND` times the summed
+    estimated resistance of everything astern of it (``names``, ``estimates``; at ``speed`` [m/s])."""
+    lo, hi = TENSION_BAND
+    total = sum(e.resistance for e in estimates)
+    ratio = tension / total
+    if lo <= ratio <= hi:
+        return []
+    code = "tension_high" if ratio > hi else "tension_low"
+    who = ", ".join(repr(n) for n in names)
+    message = (
+        f"{tension / 1000:.4g} kN is {ratio:.3g} times the calm-water resistance of everything astern of "
+        f"this line ({who}), {total / 1000:.3g} kN at {speed:.4g} m/s (ITTC-1957 friction line with form "
+        f"factor); expected {lo:g} to {hi:g} times: check the tension and the speed and their units"
+    )
+    values = {"tension_N": tension, "resistance_N": total, "ratio": ratio, "speed_m_s": speed,
+              "ships_astern": list(names), "resistances_N": [e.resistance for e in estimates]}  # fmt: skip
+    return [ScenarioWarning(field, code, message, values)]
 
 
 def clarke_warnings(path: str, particulars: Particulars) -> list[ScenarioWarning]:

@@ -43,6 +43,26 @@ dotted field path):
 
 Numbers must be JSON numbers (not booleans, not strings), finite; unknown keys
 are rejected at every level with a "did you mean" suggestion.
+
+**A chain of N ships** (a tandem tow; the pair is the chain of 2)::
+
+    {"name": "chain3",
+     "ships": ["SLICE", "Kaimalino", {"base": "Kaimalino", "Nv": -0.004}],
+     "towlines": [{"tension": 0.01, "length": 1.2},
+                  {"tension": 0.005, "length": 1.0, "attachment_leading": 0.4}],
+     "controller": {"time_constant": 1.0},
+     "initial": {"y1": 0.01, "psi3": 0.002}}
+
+- ``ships``: a list of N >= 2 entries, the leading ship first, each as a pair's ship entry (a
+  name, coefficients, ``base`` + overrides); the first carries the rudder. Errors name
+  ``ships[k]`` (0-based, as in the list).
+- ``towlines`` (instead of ``towline``): N - 1 objects as ``towline``; line j (0-based
+  ``towlines[j]``) joins ``ships[j]`` (ahead; ``attachment_leading`` aft of its amidships) and
+  ``ships[j + 1]`` (astern; ``attachment_trailing`` forward of its amidships), with its own tension.
+- ``initial``: any of :func:`towfmu.names.chain_state_names` ``y1 .. yN, psi1 .., v1 .., r1 ..``
+  (1 = the leading ship; missing = 0); every line must start short of 90 degrees.
+- The pair form (``ships`` an object, ``towline``) is exactly the 2-list: the same Scenario,
+  equal in every field; the normalised ``source`` of a 2-chain is written in the pair form.
 """
 
 from __future__ import annotations
@@ -56,7 +76,7 @@ from pathlib import Path
 from typing import Any
 
 from towfmu.errors import ScenarioError
-from towfmu.names import GAIN_NAMES, STATE_NAMES, name_problem
+from towfmu.names import GAIN_NAMES, STATE_NAMES, chain_state_names, name_problem
 from towfmu.physics.ships import (
     SHIPS,
     ShipData,
@@ -75,7 +95,7 @@ from towfmu.scenario.sections import (
     Towline,
     _get_number,
     _positive,
-    check_towline_angle,
+    check_towline_angles,
     parse_ship,
     parse_simulation,
 )
@@ -91,10 +111,12 @@ __all__ = [
     "MASTERS",
     "MAX_STEPS",
     "STATE_NAMES",
+    "ChainNotSupported",
     "Controller",
     "Scenario",
     "Simulation",
     "Towline",
+    "chain_lists",
     "check_gains",
     "load_scenario",
     "loads_scenario_json",
@@ -108,32 +130,90 @@ __all__ = [
 # --------------------------------------------------------------------------- dataclasses
 
 
+class ChainNotSupported(ScenarioError):
+    """A chain of more than two ships given to an analysis that handles only a pair (for now): one
+    line ``error: ships: a chain of N ships: <what> supports a pair (2 ships) only for now``, exit 2
+    (raised by :meth:`Scenario.require_pair`)."""
+
+
 @dataclass(frozen=True)
 class Scenario:
-    """A validated scenario. The ships, towline, controller and ``initial`` (all of
-    :data:`STATE_NAMES`) are nondimensional, on the reference length (the leading
-    ship's); ``simulation`` is in seconds; ``scale`` (L, U, rho) converts
-    (:mod:`towfmu.physics.units`): the thesis' scenarios have the unit scale.
-    ``units``: None (the nondimensional form) or "SI" (a dimensional scenario);
-    ``ship_lengths``: (L1, L2) [m]; ``warnings``: sanity warnings of the reading
-    (:class:`towfmu.scenario.sanity.ScenarioWarning`: a hull outside Clarke's range, a Froude number
-    or a tension out of the ordinary; ``notes``: the same as sentences). ``source`` is the normalised scenario (defaults filled
-    in, in the units it was given) as a JSON-able dict, which :func:`parse_scenario`
-    accepts back."""
+    """A validated scenario: a chain of N >= 2 ships (the thesis' pair is N = 2).
+
+    The data model:
+
+    - ``ships``: N :class:`~towfmu.physics.ships.ShipData`, the leading ship (``ships[0]``, with
+      the rudder and the autopilot) first; nondimensional on the reference length (ship 0's).
+    - ``towlines``: N - 1 :class:`Towline`; ``towlines[j]`` joins ``ships[j]`` (ahead, its
+      ``attachment_leading`` aft of amidships) and ``ships[j + 1]`` (astern, its
+      ``attachment_trailing`` forward of amidships), each with its own constant tension.
+    - ``initial``: all of :func:`towfmu.names.chain_state_names` (y1 .. yN, psi1 .., v1 .., r1 ..,
+      1 = the leading ship), nondimensional; for N = 2 exactly :data:`STATE_NAMES`.
+    - ``controller``: the leading ship's full-state autopilot; ``simulation`` in seconds; ``scale``
+      (L, U, rho) converts (:mod:`towfmu.physics.units`): the thesis' scenarios have the unit scale.
+    - ``units``: None (the nondimensional form) or "SI"; ``ship_lengths``: the N lengths [m] (1.0
+      each in a nondimensional scenario); ``warnings``: sanity warnings of the reading
+      (:class:`towfmu.scenario.sanity.ScenarioWarning`; ``notes``: the same as sentences).
+    - ``source``: the normalised scenario (defaults filled in, in the units it was given) as a
+      JSON-able dict, which :func:`parse_scenario` accepts back (a 2-chain in the pair form).
+
+    For N = 2 the pair's names still work: :attr:`leading` (``ships[0]``, any N),
+    :attr:`trailing` (``ships[1]``) and :attr:`towline` (``towlines[0]``). On a longer chain the
+    last two raise :class:`ChainNotSupported` (a ScenarioError: one line, exit 2): pair-only code
+    refuses a chain through them, or first by :meth:`require_pair` naming itself.
+    """
 
     name: str
     description: str
-    leading: ShipData
-    trailing: ShipData
-    towline: Towline
+    ships: tuple[ShipData, ...]
+    towlines: tuple[Towline, ...]
     controller: Controller
     initial: dict[str, float] = field(hash=False)
     simulation: Simulation
     source: dict = field(hash=False, repr=False)
     scale: Scale = NONDIMENSIONAL
     units: str | None = None
-    ship_lengths: tuple[float, float] = (1.0, 1.0)
+    ship_lengths: tuple[float, ...] = (1.0, 1.0)
     warnings: tuple[ScenarioWarning, ...] = field(default=(), hash=False)
+
+    @property
+    def n_ships(self) -> int:
+        """N, the number of ships (2 for a pair)."""
+        return len(self.ships)
+
+    @property
+    def is_chain(self) -> bool:
+        """True for more than two ships (pair-only analyses refuse it)."""
+        return len(self.ships) > 2
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """The keys of :attr:`initial`: y1 .. yN, psi1 .., v1 .., r1 .. (:data:`STATE_NAMES` for a pair)."""
+        return chain_state_names(len(self.ships))
+
+    @property
+    def leading(self) -> ShipData:
+        """The leading ship, ``ships[0]`` (it carries the rudder)."""
+        return self.ships[0]
+
+    @property
+    def trailing(self) -> ShipData:
+        """The pair's trailing ship, ``ships[1]``; a longer chain raises :class:`ChainNotSupported`."""
+        self.require_pair("this analysis (it reads the trailing ship)")
+        return self.ships[1]
+
+    @property
+    def towline(self) -> Towline:
+        """The pair's towline, ``towlines[0]``; a longer chain raises :class:`ChainNotSupported`."""
+        self.require_pair("this analysis (it reads the towline)")
+        return self.towlines[0]
+
+    def require_pair(self, what: str) -> None:
+        """Raise :class:`ChainNotSupported` naming ``what`` (e.g. "towfmu margins") unless N = 2."""
+        if len(self.ships) != 2:
+            raise ChainNotSupported(
+                "ships", f"a chain of {len(self.ships)} ships: {what} supports a pair (2 ships) only for now"
+            )
 
     @property
     def notes(self) -> tuple[str, ...]:
@@ -154,10 +234,11 @@ class Scenario:
     def with_changes(self, **changes: Any) -> Scenario:
         """A re-validated copy with some fields replaced (``source`` is rebuilt).
 
-        Besides the dataclass fields (``towline=Towline(...)``, ...) a few
+        Besides the dataclass fields (``towlines=(Towline(...), ...)``, ``ships=...``) a few
         shortcuts are accepted: ``stop_time``, ``step_size``, ``output_interval``,
-        ``master`` (into ``simulation``), ``tension``, ``length`` (into
-        ``towline``) and ``initial`` as a partial dict (merged).
+        ``master`` (into ``simulation``), ``leading=ShipData`` (``ships[0]``), for a pair
+        ``trailing=ShipData`` and ``towline=Towline``, ``tension``, ``length`` (into
+        ``towline``; a chain refuses these four) and ``initial`` as a partial dict (merged).
         """
         if "source" in changes:
             raise TypeError("source is derived from the other fields; it cannot be replaced")
@@ -165,13 +246,23 @@ class Scenario:
         line_keys = {"tension", "length", "attachment_leading", "attachment_trailing"}
         sim = {k: changes.pop(k) for k in list(changes) if k in sim_keys}
         line = {k: changes.pop(k) for k in list(changes) if k in line_keys}
+        ships = list(changes.pop("ships", self.ships))
+        towlines = list(changes.pop("towlines", self.towlines))
+        if "leading" in changes:
+            ships[0] = changes.pop("leading")
+        if "trailing" in changes or "towline" in changes or line:
+            self.require_pair("changing the trailing ship or the towline (give ships or towlines)")
+        if "trailing" in changes:
+            ships[1] = changes.pop("trailing")
+        if "towline" in changes:
+            towlines[0] = changes.pop("towline")
+        if line:
+            towlines[0] = dataclasses.replace(towlines[0], **line)
         if "initial" in changes:
             changes["initial"] = {**self.initial, **changes["initial"]}
-        new = dataclasses.replace(self, **changes)
+        new = dataclasses.replace(self, ships=tuple(ships), towlines=tuple(towlines), **changes)
         if sim:
             new = dataclasses.replace(new, simulation=dataclasses.replace(new.simulation, **sim))
-        if line:
-            new = dataclasses.replace(new, towline=dataclasses.replace(new.towline, **line))
         return parse_scenario(scenario_to_dict(new), origin=f"<{self.name} with changes>")
 
 
@@ -232,11 +323,10 @@ def loads_scenario_json(text: str, where: str = "<string>") -> Any:
 # --------------------------------------------------------------------------- sections (nondimensional)
 
 
-def _parse_towline(value: Any) -> Towline:
-    path = "towline"
+def _parse_towline(value: Any, path: str = "towline") -> Towline:
     obj = _check_object(value, path, tuple(f.name for f in dataclasses.fields(Towline)))
-    tension = _positive(_get_number(obj, "tension", path), "towline.tension")
-    length = _positive(_get_number(obj, "length", path), "towline.length")
+    tension = _positive(_get_number(obj, "tension", path), _join(path, "tension"))
+    length = _positive(_get_number(obj, "length", path), _join(path, "length"))
     lo, hi = ATTACHMENT_RANGE
     att = {}
     for key in ("attachment_leading", "attachment_trailing"):
@@ -248,6 +338,41 @@ def _parse_towline(value: Any) -> Towline:
             )
         att[key] = x
     return Towline(tension, length, **att)
+
+
+def chain_lists(obj: Mapping[str, Any]) -> tuple[list[Any], list[Any]]:
+    """The ship entries (leading first) and the towline entries of a scenario object, in the pair
+    form (``ships: {leading, trailing}``, ``towline``) or the chain form (``ships: [...]``,
+    ``towlines: [...]``, N - 1 lines), checked for shape; with the paths of each entry:
+    ``ships.leading`` / ``ships.trailing`` / ``towline`` or ``ships[k]`` / ``towlines[j]``.
+    Returns ([(path, entry), ...], [(path, entry), ...])."""
+    if "ships" not in obj:
+        raise ScenarioError("ships", "missing")
+    raw = obj["ships"]
+    if isinstance(raw, list):
+        if "towline" in obj:
+            raise ScenarioError("towline", "a list of ships takes towlines: a list of N - 1 towlines")
+        if len(raw) < 2:
+            raise ScenarioError("ships", f"a tow needs at least 2 ships, got {len(raw)}")
+        if "towlines" not in obj:
+            raise ScenarioError("towlines", f"missing (a list of {len(raw) - 1} towlines for {len(raw)} ships)")
+        lines = obj["towlines"]
+        if not isinstance(lines, list):
+            raise ScenarioError("towlines", f"expected a list, got {_type_name(lines)}")
+        if len(lines) != len(raw) - 1:
+            raise ScenarioError(
+                "towlines", f"{len(raw)} ships need {len(raw) - 1} towlines (one between each two), got {len(lines)}"
+            )
+        return [(f"ships[{k}]", v) for k, v in enumerate(raw)], [(f"towlines[{j}]", v) for j, v in enumerate(lines)]
+    if "towlines" in obj:
+        raise ScenarioError("towlines", "goes with a list of ships; a pair takes towline")
+    ships = _check_object(raw, "ships", ("leading", "trailing"))
+    for key in ("leading", "trailing"):
+        if key not in ships:
+            raise ScenarioError(f"ships.{key}", "missing")
+    if "towline" not in obj:
+        raise ScenarioError("towline", "missing")
+    return [("ships.leading", ships["leading"]), ("ships.trailing", ships["trailing"])], [("towline", obj["towline"])]
 
 
 def _parse_controller(value: Any) -> Controller:
@@ -270,14 +395,15 @@ def _parse_controller(value: Any) -> Controller:
     return Controller(time_constant=tc, gains=gains, rudder_limit=limit)
 
 
-def _parse_initial(value: Any) -> dict[str, float]:
-    obj = _check_object(value, "initial", STATE_NAMES)
-    return {k: _get_number(obj, k, "initial", default=0.0) for k in STATE_NAMES}
+def _parse_initial(value: Any, n_ships: int = 2) -> dict[str, float]:
+    names = chain_state_names(n_ships)
+    obj = _check_object(value, "initial", names)
+    return {k: _get_number(obj, k, "initial", default=0.0) for k in names}
 
 
 # --------------------------------------------------------------------------- parse / dump
 
-_TOP_KEYS = ("name", "description", "ships", "towline", "controller", "initial", "simulation")
+_TOP_KEYS = ("name", "description", "ships", "towline", "towlines", "controller", "initial", "simulation")
 
 
 def parse_scenario(data: Any, origin: str = "<dict>") -> Scenario:
@@ -308,24 +434,20 @@ def parse_scenario(data: Any, origin: str = "<dict>") -> Scenario:
 
     if "units" in obj:
         return Scenario(**parse_si(obj, name, description))
-    for key in ("ships", "towline", "controller"):
-        if key not in obj:
-            raise ScenarioError(key, "missing")
-    ships = _check_object(obj["ships"], "ships", ("leading", "trailing"))
-    for key in ("leading", "trailing"):
-        if key not in ships:
-            raise ScenarioError(f"ships.{key}", "missing")
-    leading = parse_ship(ships["leading"], "ships.leading", "leading")
-    trailing = parse_ship(ships["trailing"], "ships.trailing", "trailing")
-    towline = _parse_towline(obj["towline"])
+    ship_entries, line_entries = chain_lists(obj)
+    if "controller" not in obj:
+        raise ScenarioError("controller", "missing")
+    ships = tuple(parse_ship(v, path, "leading" if k == 0 else "trailing") for k, (path, v) in enumerate(ship_entries))
+    towlines = tuple(_parse_towline(v, path) for path, v in line_entries)
     controller = _parse_controller(obj["controller"])
-    initial = _parse_initial(obj.get("initial", {}))
+    initial = _parse_initial(obj.get("initial", {}), len(ships))
     simulation = parse_simulation(obj.get("simulation", {}))
-    check_towline_angle(initial, towline)
+    check_towline_angles(initial, towlines)
 
     partial = Scenario(
-        name=name, description=description, leading=leading, trailing=trailing, towline=towline,
+        name=name, description=description, ships=ships, towlines=towlines,
         controller=controller, initial=initial, simulation=simulation, source={},
+        ship_lengths=(1.0,) * len(ships),
     )  # fmt: skip
     return dataclasses.replace(partial, source=scenario_to_dict(partial))
 
@@ -350,18 +472,17 @@ def scenario_to_dict(scenario: Scenario) -> dict[str, Any]:
         else {"gains": dict(zip(GAIN_NAMES, c.gains, strict=True))}
     )
     controller["rudder_limit"] = c.rudder_limit
-    return {
-        "name": scenario.name,
-        "description": scenario.description,
-        "ships": {
-            "leading": _ship_to_source(scenario.leading),
-            "trailing": _ship_to_source(scenario.trailing),
-        },
-        "towline": dataclasses.asdict(scenario.towline),
-        "controller": controller,
-        "initial": {k: float(scenario.initial[k]) for k in STATE_NAMES},
-        "simulation": dataclasses.asdict(scenario.simulation),
-    }
+    out: dict[str, Any] = {"name": scenario.name, "description": scenario.description}
+    if scenario.n_ships == 2:  # the pair form
+        out["ships"] = {"leading": _ship_to_source(scenario.ships[0]), "trailing": _ship_to_source(scenario.ships[1])}
+        out["towline"] = dataclasses.asdict(scenario.towlines[0])
+    else:
+        out["ships"] = [_ship_to_source(ship) for ship in scenario.ships]
+        out["towlines"] = [dataclasses.asdict(line) for line in scenario.towlines]
+    out["controller"] = controller
+    out["initial"] = {k: float(scenario.initial[k]) for k in scenario.state_names}
+    out["simulation"] = dataclasses.asdict(scenario.simulation)
+    return out
 
 
 def check_gains(scenario: Scenario) -> tuple[float, float, float, float]:

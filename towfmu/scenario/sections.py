@@ -36,6 +36,7 @@ __all__ = [
     "Simulation",
     "Towline",
     "check_towline_angle",
+    "check_towline_angles",
     "parse_ship",
     "parse_simulation",
 ]
@@ -54,9 +55,10 @@ _SHIP_KEYS = (*HULL_COEFFICIENT_NAMES, *RUDDER_COEFFICIENT_NAMES, "name", "base"
 
 @dataclass(frozen=True)
 class Towline:
-    """The towline: constant ``tension`` T, straight ``length`` l [ship lengths],
-    attachment points [ship lengths from amidships] aft on the leading ship
-    (xp1) and forward on the trailing ship (xp2)."""
+    """A towline: constant ``tension`` T, straight ``length`` l [ship lengths],
+    attachment points [ship lengths from amidships] aft on the ship ahead of it
+    (``attachment_leading``: xp1 of the pair, xa_j of line j of a chain) and forward on
+    the ship astern (``attachment_trailing``: xp2, xf_{j+1})."""
 
     tension: float
     length: float
@@ -260,3 +262,22 @@ def check_towline_angle(initial: Mapping[str, float], towline: Towline) -> None:
             f"the towline starts at or past 90 degrees: sin(gamma) = {s:.6g} "
             f"(y2 + xp2 sin psi2 - y1 + xp1 sin psi1 must be shorter than the towline length {towline.length:g})",
         )
+
+
+def check_towline_angles(initial: Mapping[str, float], towlines: tuple[Towline, ...]) -> None:
+    """ScenarioError("initial") if a chain's towline starts at or past 90 degrees; ``initial`` holds
+    y1 .. yN, psi1 .. psiN (line j joins ship j and ship j + 1). A pair: :func:`check_towline_angle`."""
+    if len(towlines) == 1:
+        check_towline_angle(initial, towlines[0])
+        return
+    for j, line in enumerate(towlines, start=1):
+        s = towline_sin_gamma(
+            initial[f"y{j}"], initial[f"psi{j}"], initial[f"y{j + 1}"], initial[f"psi{j + 1}"],
+            line.length, line.attachment_leading, line.attachment_trailing,
+        )  # fmt: skip
+        if not abs(s) < 1.0:
+            raise ScenarioError(
+                "initial",
+                f"towline {j} (ship {j} to ship {j + 1}) starts at or past 90 degrees: sin(gamma{j}) = {s:.6g} "
+                f"(y{j + 1} + xf sin psi{j + 1} - y{j} + xa sin psi{j} must be shorter than its length {line.length:g})",
+            )
