@@ -1,7 +1,8 @@
 """The coupled system as data: FMU instances, their parameters, the connections.
 
 This is the one place where the towing pair's topology is written down
-(:func:`towing_pair`); the master, the SSP writer and the extractor read it.
+(:func:`towing_pair`), and a chain's (:func:`towing_chain`: N hulls, N - 1 towlines, one
+controller; for N = 2 exactly the pair); the master, the SSP writer and the extractor read it.
 A :class:`SystemDescription` knows nothing of fmpy: it is plain data, like
 libcosim's system structure.
 """
@@ -11,7 +12,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING, Dict, Mapping, Optional, Sequence, Tuple
 
-from towfmu.names import GAIN_NAMES
+from towfmu.names import GAIN_NAMES, chain_state_names, chain_towline_angle_names
 from towfmu.physics.descriptions import HULL_COEFFICIENTS
 from towfmu.physics.units import GAIN_UNITS, NONDIMENSIONAL, STATE_UNITS, Scale
 
@@ -232,6 +233,92 @@ def towing_pair(scenario: Scenario, gains: Optional[Sequence[float]] = None) -> 
     }
     guard = Guard("towline", "sin_gamma", 1.0, "towline angle past 90 degrees (|sin gamma| >= 1)")
     return SystemDescription(comps, PAIR_CONNECTIONS, dict(PAIR_SIGNALS), (guard,), name=scenario.name)
+
+
+def chain_instances(n_ships: int) -> Dict[str, str]:
+    """A chain's instances and the FMU (model identifier) of each: ``hull1`` (LeadingHull),
+    ``hull2`` .. ``hull{N-1}`` (MiddleHull), ``hull{N}`` (TrailingHull), ``towline1`` ..
+    ``towline{N-1}`` (Towline), ``controller``; for N = 2 the pair's :data:`PAIR_INSTANCES`."""
+    if n_ships == 2:
+        return dict(PAIR_INSTANCES)
+    out = {f"hull{k}": "LeadingHull" if k == 1 else "TrailingHull" if k == n_ships else "MiddleHull"
+           for k in range(1, n_ships + 1)}  # fmt: skip
+    out.update({f"towline{j}": "Towline" for j in range(1, n_ships)})
+    out["controller"] = "Controller"
+    return out
+
+
+def chain_connections(n_ships: int) -> Tuple[Connection, ...]:
+    """A chain's connections: line j joins hull j (its ``gamma``/``tension`` inputs, or
+    ``gamma_astern``/``tension_astern`` on a middle hull) and hull j + 1 (``gamma``/``tension``);
+    the controller reads hull1. For N = 2 the pair's :data:`PAIR_CONNECTIONS`."""
+    if n_ships == 2:
+        return PAIR_CONNECTIONS
+    pairs = []
+    for j in range(1, n_ships):
+        pairs += [(f"hull{j}.y", f"towline{j}.y1"), (f"hull{j}.psi", f"towline{j}.psi1"),
+                  (f"hull{j + 1}.y", f"towline{j}.y2"), (f"hull{j + 1}.psi", f"towline{j}.psi2")]  # fmt: skip
+    pairs += [("hull1.psi", "controller.psi1"), ("hull1.v", "controller.v1"), ("hull1.r", "controller.r1"),
+              ("hull1.y", "controller.y1")]  # fmt: skip
+    for j in range(1, n_ships):
+        astern = "" if j == 1 else "_astern"  # hull j tows line j
+        pairs += [(f"towline{j}.gamma", f"hull{j}.gamma{astern}"), (f"towline{j}.tension", f"hull{j}.tension{astern}"),
+                  (f"towline{j}.gamma", f"hull{j + 1}.gamma"), (f"towline{j}.tension", f"hull{j + 1}.tension")]  # fmt: skip
+    pairs.append(("controller.delta", "hull1.delta"))
+    return _connect(pairs)
+
+
+def chain_signals(n_ships: int) -> Dict[str, Tuple[str, str]]:
+    """The signals a chain's run records (:func:`towfmu.names.chain_signal_names`): name ->
+    (instance, variable); for N = 2 the pair's :data:`PAIR_SIGNALS`."""
+    if n_ships == 2:
+        return dict(PAIR_SIGNALS)
+    out = {name: (f"hull{name.lstrip('yprsiv')}", name.rstrip("0123456789")) for name in chain_state_names(n_ships)}
+    out["delta"] = ("controller", "delta")
+    for j, name in enumerate(chain_towline_angle_names(n_ships), start=1):
+        out[name] = (f"towline{j}", "gamma")
+    return out
+
+
+def towing_chain(scenario: Scenario, gains: Optional[Sequence[float]] = None) -> SystemDescription:
+    """The system of a scenario with any number N >= 2 of ships (:func:`chain_instances`,
+    :func:`chain_connections`, :func:`chain_signals`), every parameter in SI as in
+    :func:`towing_pair`, which it is for N = 2 (the same instances, parameters and order)."""
+    n = scenario.n_ships
+    if n == 2:
+        return towing_pair(scenario, gains)
+    scale = scenario.scale
+    lines = scenario.towlines
+    k = tuple(gains) if gains is not None else tuple(scenario.controller.resolved_gains(scenario.leading))
+    k = tuple(scale.to_si(float(x), GAIN_UNITS[g]) for x, g in zip(k, GAIN_NAMES, strict=True))
+    comps: Dict[str, Component] = {}
+    for i, (ship, fmu) in enumerate(zip(scenario.ships, [f for f in chain_instances(n).values()][:n], strict=True)):
+        ahead = lines[i].attachment_leading if i == 0 else lines[i - 1].attachment_trailing
+        params = _hull_parameters(ship, ahead, scenario.initial, str(i + 1), scale)
+        if fmu == "MiddleHull":
+            params["attachment_astern"] = scale.to_si(lines[i].attachment_leading, "m")
+        comps[f"hull{i + 1}"] = Component(fmu, params)
+    for j, tow in enumerate(lines, start=1):
+        comps[f"towline{j}"] = Component("Towline", _towline_parameters(tow, scale))
+    comps["controller"] = Component("Controller", _controller_parameters(k, scenario.controller.rudder_limit))
+    guards = tuple(
+        Guard(f"towline{j}", "sin_gamma", 1.0, f"towline {j} angle past 90 degrees (|sin gamma{j}| >= 1)")
+        for j in range(1, n)
+    )
+    return SystemDescription(comps, chain_connections(n), chain_signals(n), guards, name=scenario.name)
+
+
+def _towline_parameters(tow, scale: Scale) -> Dict[str, float]:
+    return {
+        "length": scale.to_si(tow.length, "m"),
+        "xp1": scale.to_si(tow.attachment_leading, "m"),
+        "xp2": scale.to_si(tow.attachment_trailing, "m"),
+        "tension_parameter": scale.to_si(tow.tension, "N"),
+    }
+
+
+def _controller_parameters(k: Sequence[float], rudder_limit: float) -> Dict[str, float]:
+    return {"k_psi": k[0], "k_v": k[1], "k_r": k[2], "k_y": k[3], "rudder_limit": rudder_limit}
 
 
 def pair_scenario_source(system: SystemDescription, stop_time: float, step_size: float) -> Dict[str, object]:

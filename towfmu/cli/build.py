@@ -89,6 +89,7 @@ def build(args: argparse.Namespace) -> int:
 
 def _write_pairs(fmu_dir: Path) -> list:
     """Write <fmu_dir>/<scenario>_pair.fmu for the bundled scenarios, if the toolbox is installed."""
+    from towfmu.scenario import load_scenario
     from towfmu.scenario.bundled import bundled_scenarios
     from towfmu.ssp.pair_fmu import write_scenario_pair_fmus
 
@@ -100,7 +101,9 @@ def _write_pairs(fmu_dir: Path) -> list:
         print("note: no pair FMUs written: pip install fmu-manipulation-toolbox (or .[all]) to get them")
         return []
     try:
-        pairs = write_scenario_pair_fmus(list(bundled_scenarios().values()), fmu_dir, fmu_dir)
+        # The whole-tow FMU holds a pair for now (branch container makes it generic): chains skipped.
+        files = [p for p in bundled_scenarios().values() if load_scenario(p).n_ships == 2]
+        pairs = write_scenario_pair_fmus(files, fmu_dir, fmu_dir)
     except TowfmuError as exc:
         print(f"warning: no pair FMUs written: {exc}", file=sys.stderr)
         return []

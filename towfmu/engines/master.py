@@ -11,7 +11,7 @@ from towfmu.interrupts import DEFAULT_STEP_TIMEOUT
 from towfmu.master import SimulationResult, simulate
 from towfmu.master.observers import Observer
 from towfmu.scenario import Scenario
-from towfmu.system import SystemDescription, towing_pair
+from towfmu.system import SystemDescription, towing_chain
 
 
 def simulate_scenario(
@@ -28,7 +28,7 @@ def simulate_scenario(
 ) -> SimulationResult:
     """Co-simulate a scenario with its master algorithm (or `algorithm`), its step (or
     `step_size`) and its output interval (or `output_interval`), which must be a whole
-    number of steps. `system` (default towing_pair(scenario)) is what runs, e.g. the
+    number of steps. `system` (default towing_chain(scenario): the pair, or a chain) is what runs, e.g. the
     one read from an SSP package. `observers` see every output row as it is made (e.g.
     towfmu.output.stream.CsvStream); `max_rows` bounds the rows the result keeps in memory;
     `step_timeout` [s] the step watchdog (a longer macro step stops the run as an FMU failure)."""
@@ -39,7 +39,7 @@ def simulate_scenario(
     if every < 1 or not math.isclose(every * h, interval, rel_tol=1e-9):
         raise ScenarioError("simulation.output_interval", f"{interval:g} is not a whole number of steps {h:g}")
     return simulate(
-        system or towing_pair(scenario),
+        system or towing_chain(scenario),
         sim.stop_time,
         h,
         algorithm or sim.master,

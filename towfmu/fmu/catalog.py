@@ -1,4 +1,4 @@
-"""The four FMUs: which script builds each, and where the built files live.
+"""The FMUs (the pair's four and a chain's middle hull): which script builds each, and where the built files live.
 
 This is the one list of the FMUs; build.py, the system description and the
 tests all read it.
@@ -41,6 +41,8 @@ FMUS: Dict[str, FmuSpec] = {
     "LeadingHull": _spec("LeadingHull", "towfmu_leading_hull", components.leading_hull),
     "Towline": _spec("Towline", "towfmu_towline", components.Towline),
     "Controller": _spec("Controller", "towfmu_controller", components.Controller),
+    # A chain's towed ship that tows the next (issue 20); the pair uses the four above only.
+    "MiddleHull": _spec("MiddleHull", "towfmu_middle_hull", components.middle_hull),
 }
 
 

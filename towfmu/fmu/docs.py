@@ -70,6 +70,20 @@ The towline, attached xp2 = attachment forward of amidships, pulls forward with 
 Each communication step is integrated with classical RK4 in equal substeps no longer than
 max_substep, the inputs held over the step.""",
     ),
+    "MiddleHull": (
+        "A towed ship in the middle of a chain (a tandem tow), which tows the next one (Kaimalino's data by default).",
+        _HULL
+        + """\
+The line ahead, attached xf = attachment forward of amidships, pulls forward with tension T at angle
+gamma; the line astern, attached xa = attachment_astern aft of amidships, pulls back with
+tension_astern at angle gamma_astern (the trailing ship's terms plus the leading ship's):
+
+  Y_ext =    -T sin(psi + gamma) +    tension_astern sin(psi + gamma_astern)
+  N_ext = -xf T sin(psi + gamma) - xa tension_astern sin(psi + gamma_astern)
+
+Each communication step is integrated with classical RK4 in equal substeps no longer than
+max_substep, the inputs held over the step.""",
+    ),
     "Towline": (
         "The straight towline of length l between the two ships: its angle from the hulls' positions.",
         """\
@@ -93,8 +107,9 @@ The outputs are computed from the current inputs when read (direct feedthrough).
 
 
 def instance_of(identifier: str) -> str:
-    """The instance name of an FMU in the towing pair (system.PAIR_INSTANCES)."""
-    return {fmu: inst for inst, fmu in PAIR_INSTANCES.items()}[identifier]
+    """The instance name of an FMU in the towing pair (system.PAIR_INSTANCES); a chain's middle hull:
+    ``hull2`` (its first instance in a chain of three)."""
+    return {fmu: inst for inst, fmu in PAIR_INSTANCES.items()}.get(identifier, "hull2")
 
 
 def connection_rows(connections: Sequence[Connection] = PAIR_CONNECTIONS) -> List[Tuple[str, str, str, str, str]]:

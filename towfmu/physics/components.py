@@ -23,8 +23,8 @@ from operator import itemgetter
 from typing import List, Optional, Sequence, Tuple
 
 from .descriptions import HULL_COEFFICIENTS, HULL_SCALE, HULL_STATES, RATE_UNITS, RUDDER_COEFFICIENTS
-from .equations import LEADING, TRAILING, hull_coefficients, rudder_command, towline_sin_gamma
-from .integration import advance_hull, hull_rates, substep_count
+from .equations import LEADING, MIDDLE, TRAILING, hull_coefficients, rudder_command, towline_sin_gamma
+from .integration import advance_hull, advance_middle_hull, hull_rates, middle_hull_rates, substep_count
 from .ships import KAIMALINO, SLICE, ShipData
 from .units import Scale
 
@@ -67,12 +67,15 @@ class Hull:
     """One hull: states (v, r, psi, y); inputs tension, gamma (and delta with a rudder).
 
     role: LEADING (towline attached `attachment` = xp1 aft of amidships, rudder)
-    or TRAILING (towline attached `attachment` = xp2 forward of amidships).
+    or TRAILING (towline attached `attachment` = xp2 forward of amidships), or MIDDLE
+    (a chain's towed ship that tows the next: the line ahead on tension, gamma at `attachment`
+    forward of amidships, the line astern on tension_astern, gamma_astern at
+    `attachment_astern` aft of amidships; no rudder).
     """
 
     def __init__(self, role: str, ship: ShipData) -> None:
-        if role not in (LEADING, TRAILING):
-            raise ValueError(f"role must be {LEADING!r} or {TRAILING!r}")
+        if role not in (LEADING, TRAILING, MIDDLE):
+            raise ValueError(f"role must be {LEADING!r}, {TRAILING!r} or {MIDDLE!r}")
         self.role = role
         self.has_rudder = role == LEADING
         for name in HULL_COEFFICIENTS:
@@ -88,6 +91,10 @@ class Hull:
         self.tension = 0.0
         self.gamma = 0.0
         self.delta = 0.0
+        if role == MIDDLE:
+            self.attachment_astern = 0.5  # [m]
+            self.tension_astern = 0.0
+            self.gamma_astern = 0.0
         self.v = self.r = self.psi = self.y = 0.0
         self._c = None
         self._f: Tuple[float, ...] = ()
@@ -115,16 +122,26 @@ class Hull:
 
     def variables(self) -> List[VariableSpec]:
         where = "aft" if self.role == LEADING else "forward"
+        middle = self.role == MIDDLE
+        ahead = " of the line ahead" if middle else ""
         specs = [_param(n, d, u) for n, (d, u) in HULL_SCALE.items()]
         specs += [_param(n, d, u) for n, (d, u) in HULL_COEFFICIENTS.items()]
         if self.has_rudder:
             specs += [_param(n, d, u) for n, (d, u) in RUDDER_COEFFICIENTS.items()]
-        specs.append(_param("attachment", f"Towline attachment point, {where} of amidships", "m"))
+        specs.append(_param("attachment", f"Towline attachment point{ahead}, {where} of amidships", "m"))
+        if middle:
+            specs.append(_param("attachment_astern", "Attachment point of the line astern, aft of amidships", "m"))
         specs.append(_param("max_substep", "Longest internal RK4 substep within a communication step", "s"))
         specs += [_param(f"{s}_start", f"Initial {d[0].lower()}{d[1:]}", u) for s, (d, u) in HULL_STATES.items()]
-        specs.append(VariableSpec("tension", "input", "Towline tension T, held across a step", "N"))
-        specs.append(VariableSpec("gamma", "input", "Towline angle to the x axis, held across a step", "rad"))
+        specs.append(VariableSpec("tension", "input", f"Towline tension T{ahead}, held across a step", "N"))
+        specs.append(VariableSpec("gamma", "input", f"Towline angle{ahead} to the x axis, held across a step", "rad"))
         inputs: Tuple[str, ...] = ("tension", "gamma")
+        if middle:
+            specs.append(VariableSpec("tension_astern", "input", "Tension of the line astern, held across a step", "N"))
+            specs.append(
+                VariableSpec("gamma_astern", "input", "Angle of the line astern to the x axis, held across a step", "rad")
+            )
+            inputs += ("tension_astern", "gamma_astern")
         if self.has_rudder:
             specs.append(VariableSpec("delta", "input", "Rudder angle, held across a step", "rad"))
             inputs += ("delta",)
@@ -204,6 +221,8 @@ class Hull:
 
     def rates(self) -> Tuple[float, float, float, float]:
         """(dv/dt [m/s2], dr/dt [rad/s2], dpsi/dt [rad/s], dy/dt [m/s]) at the current state and inputs."""
+        if self.role == MIDDLE:
+            return self._middle_rates()
         if self._unit and self._c is not None:  # every factor is 1 (the thesis' case): nothing to convert
             rY, rN = self._rudder_load()
             return hull_rates(
@@ -224,6 +243,16 @@ class Hull:
             self.r / fr,
             self.psi,
         )
+        return dv * fdv, dr * fdr, dpsi * fdpsi, dy * fdy
+
+    def _middle_rates(self) -> Tuple[float, float, float, float]:
+        c = self._c or self._coefficients()
+        fl, _ft, fv, fr, fF, fdv, fdr, fdpsi, fdy = self._f if self._c else self._factors()
+        dv, dr, dpsi, dy = middle_hull_rates(
+            c, self.attachment / fl, self.tension / fF, self.gamma,
+            self.attachment_astern / fl, self.tension_astern / fF, self.gamma_astern,
+            self.v / fv, self.r / fr, self.psi,
+        )  # fmt: skip
         return dv * fdv, dr * fdr, dpsi * fdpsi, dy * fdy
 
     @property
@@ -257,6 +286,8 @@ class Hull:
                     f"{self.max_substep:.6g} (the limit is {MAX_SUBSTEPS}): take shorter steps"
                 )
             self._last_step = (step_size, n)
+        if self.role == MIDDLE:
+            return self._middle_step(step_size, n)
         if self.has_rudder:
             rY, rN = self.Ydelta * self.delta, self.Ndelta * self.delta
         else:
@@ -278,12 +309,30 @@ class Hull:
         self.v, self.r, self.psi, self.y = v, r, psi, y
         return None
 
+    def _middle_step(self, step_size: float, n: int) -> Optional[str]:
+        fl, ft, fv, fr, fF = self._f[:5]
+        v, r, psi, y = advance_middle_hull(
+            self._c, self.attachment / fl, self.tension / fF, self.gamma,
+            self.attachment_astern / fl, self.tension_astern / fF, self.gamma_astern,
+            (self.v / fv, self.r / fr, self.psi, self.y / fl), step_size / ft, n,
+        )  # fmt: skip
+        v, r, y = v * fv, r * fr, y * fl
+        if not all(math.isfinite(x) for x in (v, r, psi, y)):
+            return f"the {self.role} hull's state is no longer finite: v, r, psi, y = {v!r}, {r!r}, {psi!r}, {y!r}"
+        self.v, self.r, self.psi, self.y = v, r, psi, y
+        return None
+
     def get_state(self) -> list:
         """The states and held inputs: all that a rollback needs."""
-        return [self.v, self.r, self.psi, self.y, self.tension, self.gamma, self.delta]
+        state = [self.v, self.r, self.psi, self.y, self.tension, self.gamma, self.delta]
+        if self.role == MIDDLE:
+            state += [self.tension_astern, self.gamma_astern]
+        return state
 
     def set_state(self, state: Sequence[float]) -> None:
-        self.v, self.r, self.psi, self.y, self.tension, self.gamma, self.delta = state
+        self.v, self.r, self.psi, self.y, self.tension, self.gamma, self.delta = state[:7]
+        if self.role == MIDDLE:
+            self.tension_astern, self.gamma_astern = state[7:]
 
 
 class Towline:
@@ -436,3 +485,8 @@ def leading_hull() -> Hull:
 def trailing_hull() -> Hull:
     """The trailing hull with Kaimalino's data (FMU defaults)."""
     return Hull(TRAILING, KAIMALINO)
+
+
+def middle_hull() -> Hull:
+    """A chain's middle hull (towed and towing) with Kaimalino's data (FMU defaults)."""
+    return Hull(MIDDLE, KAIMALINO)

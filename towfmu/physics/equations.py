@@ -23,6 +23,13 @@ constant tension T; its lateral force on a hull is s T sin(psi + gamma)
 (s = +1 on the leading ship, -1 on the trailing one), applied at the
 attachment point x_a (-xp1 on the leading ship, +xp2 on the trailing one).
 
+A ship in the middle of a chain (role MIDDLE) is towed by the line ahead at xf forward of
+amidships and tows the line astern from xa aft of amidships: the trailing-ship terms of the line
+ahead plus the leading-ship terms of the line astern,
+
+    Y_ext = -T_a sin(psi + gamma_a) + T_b sin(psi + gamma_b)
+    N_ext = -xf T_a sin(psi + gamma_a) - xa T_b sin(psi + gamma_b)
+
 Pure standard-library code on floats: it runs inside the FMUs.
 """
 
@@ -31,9 +38,10 @@ from __future__ import annotations
 import math
 from typing import NamedTuple, Tuple
 
-#: Role of a hull in the pair.
+#: Role of a hull in the pair; MIDDLE: a towed ship of a chain that tows the next one (issue 20).
 LEADING = "leading"
 TRAILING = "trailing"
+MIDDLE = "middle"
 
 
 class HullCoefficients(NamedTuple):

@@ -111,3 +111,68 @@ def advance_hull(
         psi += h6 * (r1 + 2.0 * (r2 + r3) + r4)
         y += h6 * (k1y + 2.0 * (k2y + k3y) + k4y)
     return v, r, psi, y
+
+
+def middle_hull_rates(
+    c: HullCoefficients,
+    attachment: float,
+    tension: float,
+    gamma: float,
+    attachment_astern: float,
+    tension_astern: float,
+    gamma_astern: float,
+    v: float,
+    r: float,
+    psi: float,
+) -> State:
+    """(v', r', psi', y') of a middle hull of a chain: towed by the line ahead (tension, gamma, at
+    ``attachment`` forward of amidships), towing the line astern (at ``attachment_astern`` aft)."""
+    sa = math.sin(psi + gamma)
+    sb = math.sin(psi + gamma_astern)
+    Y = -tension * sa + tension_astern * sb
+    N = -attachment * tension * sa - attachment_astern * tension_astern * sb
+    return (
+        c.Avv * v + c.Avr * r + c.Ev * Y + c.Fv * N,
+        c.Arv * v + c.Arr * r + c.Er * Y + c.Fr * N,
+        r,
+        c.u * math.sin(psi) + v * math.cos(psi),
+    )
+
+
+def advance_middle_hull(
+    c: HullCoefficients,
+    attachment: float,
+    tension: float,
+    gamma: float,
+    attachment_astern: float,
+    tension_astern: float,
+    gamma_astern: float,
+    state: State,
+    step_size: float,
+    substeps: int,
+) -> State:
+    """Advance a middle hull's (v, r, psi, y) by step_size with `substeps` RK4 steps, both lines'
+    inputs held (the four stages of :func:`middle_hull_rates`)."""
+    v, r, psi, y = state
+    h = step_size / substeps
+    h2 = 0.5 * h
+    h6 = h / 6.0
+
+    def f(v: float, r: float, psi: float) -> Tuple[float, float, float]:
+        d = middle_hull_rates(c, attachment, tension, gamma, attachment_astern, tension_astern, gamma_astern, v, r, psi)
+        return d[0], d[1], d[3]
+
+    for _ in range(substeps):
+        k1v, k1r, k1y = f(v, r, psi)
+        v2, r2, p2 = v + h2 * k1v, r + h2 * k1r, psi + h2 * r
+        k2v, k2r, k2y = f(v2, r2, p2)
+        v3, r3, p3 = v + h2 * k2v, r + h2 * k2r, psi + h2 * r2
+        k3v, k3r, k3y = f(v3, r3, p3)
+        v4, r4, p4 = v + h * k3v, r + h * k3r, psi + h * r3
+        k4v, k4r, k4y = f(v4, r4, p4)
+        r1 = r
+        v += h6 * (k1v + 2.0 * (k2v + k3v) + k4v)
+        r += h6 * (k1r + 2.0 * (k2r + k3r) + k4r)
+        psi += h6 * (r1 + 2.0 * (r2 + r3) + r4)
+        y += h6 * (k1y + 2.0 * (k2y + k3y) + k4y)
+    return v, r, psi, y

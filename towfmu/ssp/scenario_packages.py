@@ -20,12 +20,13 @@ class SspOutcome:
 
 
 def scenario_ssp_bytes(scenario, fmu_dir: Optional[Path] = None) -> bytes:
-    """The .ssp of a scenario: its towing pair, stop time and step size."""
-    from towfmu.system import towing_pair
+    """The .ssp of a scenario: its towing pair or chain (:func:`towfmu.system.towing_chain`), stop
+    time and step size."""
+    from towfmu.system import towing_chain
 
     sim = scenario.simulation
     return ssp_bytes(
-        towing_pair(scenario),
+        towing_chain(scenario),
         fmu_dir,
         0.0,
         sim.stop_time,
