@@ -22,3 +22,38 @@ SIGNAL_NAMES = (*STATE_NAMES, "delta", "gamma")
 GAIN_NAMES = ("k_psi", "k_v", "k_r", "k_y")
 #: The co-simulation master algorithms (:mod:`towfmu.master.algorithms`); the first is the default.
 MASTER_NAMES = ("second-order", "gauss-seidel", "jacobi", "predictor-corrector")
+
+
+# --- Chains of N ships (ship 1 leads; a pair is the chain of 2) -----------------------------------
+
+__all__ += ["CHAIN_SHIP_STATES", "chain_state_order", "chain_to_pair_permutation", "chain_towline_angle_names"]
+
+#: The four states of one ship in a chain's state vector, in their order.
+CHAIN_SHIP_STATES = ("psi", "v", "r", "y")
+
+
+def chain_state_order(n_ships: int) -> tuple[str, ...]:
+    """The chain's state order: (psi1, v1, r1, y1, psi2, ..., yN), ship 1 (the leading one) first.
+
+    Ship k (1-based) owns indices 4(k-1) .. 4(k-1)+3. For n_ships = 2 the names are those of
+    :data:`STATE_ORDER`, in another order (see :func:`chain_to_pair_permutation`).
+    """
+    if int(n_ships) != n_ships or n_ships < 1:
+        raise ValueError(f"n_ships must be an integer >= 1, not {n_ships!r}")
+    return tuple(f"{s}{k}" for k in range(1, int(n_ships) + 1) for s in CHAIN_SHIP_STATES)
+
+
+def chain_to_pair_permutation() -> tuple[int, ...]:
+    """Indices p with x_pair = x_chain[p] (N = 2): (5, 6, 1, 2, 7, 3, 4, 0).
+
+    A chain matrix A of two ships becomes the pair's :data:`STATE_ORDER` matrix as A[p][:, p].
+    """
+    order = chain_state_order(2)
+    return tuple(order.index(name) for name in STATE_ORDER)
+
+
+def chain_towline_angle_names(n_ships: int) -> tuple[str, ...]:
+    """The towline angles a chain run records: gamma1 .. gamma{N-1}; for N = 2 the pair's ``gamma``."""
+    if int(n_ships) != n_ships or n_ships < 2:
+        raise ValueError(f"a chain has at least 2 ships, not {n_ships!r}")
+    return ("gamma",) if n_ships == 2 else tuple(f"gamma{j}" for j in range(1, int(n_ships)))
