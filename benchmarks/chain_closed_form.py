@@ -8,12 +8,16 @@ factors in [0.8, 1.2]), tensions decreasing astern. Prints the medians of the re
 in total, against the target (< 1 s for the whole grid), and a check: the grid's degrees equal the
 per-point matrices' to round-off.
 
-    python benchmarks/chain_closed_form.py [--ships N] [--grid G] [--repeats R]
+    python benchmarks/chain_closed_form.py [--ships N] [--grid G] [--repeats R] [--json PATH]
+
+``--json`` also writes the figures (seconds) for benchmarks/benchmarks_data.py-style tables.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import os
 import statistics
 import sys
 import time
@@ -44,6 +48,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--ships", type=int, default=10)
     ap.add_argument("--grid", type=int, default=20)
     ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--json", type=Path, help="write the figures to this JSON file")
     args = ap.parse_args(argv)
     ships, T, L, xa, xf = chain(args.ships)
     g = args.grid
@@ -81,6 +86,18 @@ def main(argv: list[str] | None = None) -> int:
     print(f"unstable points                      : {int(np.sum(degree > 0))} of {g * g}")
     print(f"grid vs one point, degree            : {check:.1e}")
     ok = total < TARGET_S
+    if args.json:
+        figures = {
+            "ships": args.ships,
+            "grid": [g, g],
+            "repeats": args.repeats,
+            "median_s": {"build": build, "eigvals": eig, "total": total},
+            "target_s": TARGET_S,
+            "met": ok,
+            "load_average": os.getloadavg()[0],
+        }
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(figures, indent=2) + "\n")
     print(f"target (< {TARGET_S:g} s for the grid)          : {'met' if ok else 'NOT met'}")
     return 0 if ok else 1
 

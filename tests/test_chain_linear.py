@@ -26,7 +26,12 @@ from towfmu.linear.chain import (
     chain_uncontrolled_matrix,
     chain_uncontrolled_state_order,
 )
-from towfmu.linear.chain_criteria import chain_classical_criteria, towed_ship_quartic
+from towfmu.linear.chain_criteria import (
+    chain_classical_criteria,
+    critical_tension_ahead,
+    hurwitz_determinant,
+    towed_ship_quartic,
+)
 from towfmu.linear.chain_eigen import chain_eigen_analysis, chain_ship_of_state, format_chain_table
 from towfmu.linear.chain_zero_eigenvalue import (
     chain_constant_term_symbolic,
@@ -328,6 +333,33 @@ def test_last_ship_is_appendix_m():
     # No line astern: the astern arguments are inert.
     q = towed_ship_quartic(ships[2], T[1], L[1], xf[1])
     np.testing.assert_array_equal(np.array(q), np.array(last.coefficients))
+
+
+def test_critical_tension_ahead():
+    ships, T, L, xa, xf, _ = random_chain(3, 61)
+    last = chain_classical_criteria(ships, T, L, xa, xf)[-1]
+    m = classical_criteria_arrays(ships[2], T[1], L[1], xf[1], e1="model")
+    assert float(last.critical_tension) == pytest.approx(max(0.0, float(m.critical_tension)), abs=1e-12)
+    # A family of hulls (some with a destabilising Nr), with and without a line astern: H3 changes
+    # sign at a finite positive critical tension; it stays positive above a critical tension <= 0.
+    rng = np.random.default_rng(62)
+    n = 400
+    ship = {k: (v * rng.uniform(0.3, 1.7, n) if k in HULL else v) for k, v in KAIMALINO.coefficients().items()}
+    ship["Nr"] = KAIMALINO.Nr * rng.uniform(-1.0, 1.5, n)
+    for astern in ((), (0.004, 0.8, 0.45)):
+        geometry = (1.0, 0.5, *astern)
+        tc = critical_tension_ahead(ship, *geometry)
+
+        def h3(t, geometry=geometry):
+            return hurwitz_determinant(towed_ship_quartic(ship, t, *geometry))
+
+        finite = np.isfinite(tc) & (tc > 0)
+        assert 50 < finite.sum() < n
+        t = np.where(finite, tc, 1.0)
+        assert np.all(h3(t * 0.99)[finite] < 0) and np.all(h3(t * 1.01)[finite] > 0)
+        below = (tc <= 0) | np.isneginf(tc)
+        assert np.all(h3(np.where(below, 1e-4, 1.0))[below] > 0) and np.all(h3(0.5)[below] > 0)
+        assert np.all(h3(10.0)[np.isposinf(tc)] < 0)
 
 
 def test_attachment_criterion_moves_with_a_line_astern():

@@ -30,7 +30,8 @@ line k (tension T_s, length l_s, attachment xa aft of amidships). What is assume
      the stabilising product term.
   2. **tension**: H3 = a3 a2 a1 - a4 a1^2 - a3^2 a0 > 0 (eq. 59's Hurwitz determinant). With no line
      astern H3 = T_a (alpha2 + alpha1 T_a) with Appendix M's alpha1, alpha2 for E1 = u D1 (the
-     model's constant term; :mod:`towfmu.linear.criteria`, ``e1="model"``).
+     model's constant term; :mod:`towfmu.linear.criteria`, ``e1="model"``). H3 is quadratic in
+     T_a: :func:`critical_tension_ahead` is the tension of the line ahead above which it holds.
 
   and all coefficients positive (a3 > 0, a2 > 0, a1 > 0 besides); ``stable`` is all of them.
 * For every towed ship the thesis' Appendix M criteria are also given verbatim
@@ -53,7 +54,13 @@ from towfmu.control.plant import ShipLike, ship_arrays
 from towfmu.linear.chain import _lines
 from towfmu.linear.criteria import ClassicalArrays, E1Choice, classical_coefficients, classical_criteria_arrays
 
-__all__ = ["TowedShipCriteria", "towed_ship_quartic", "chain_classical_criteria"]
+__all__ = [
+    "TowedShipCriteria",
+    "towed_ship_quartic",
+    "hurwitz_determinant",
+    "critical_tension_ahead",
+    "chain_classical_criteria",
+]
 
 
 def towed_ship_quartic(
@@ -83,14 +90,52 @@ def towed_ship_quartic(
     return tuple(np.broadcast_to(a, shape) for a in (a4, a3, a2, a1, a0))
 
 
+def hurwitz_determinant(coefficients: Sequence[ArrayLike]) -> NDArray[np.float64]:
+    """H3 = a3 a2 a1 - a4 a1^2 - a3^2 a0 of a quartic (a4, a3, a2, a1, a0) (eq. 59 generalised)."""
+    a4, a3, a2, a1, a0 = (np.asarray(a, dtype=float) for a in coefficients)
+    return a3 * a2 * a1 - a4 * a1**2 - a3**2 * a0
+
+
+def critical_tension_ahead(
+    ship: ShipLike,
+    length_ahead: ArrayLike,
+    xf: ArrayLike,
+    tension_astern: ArrayLike = 0.0,
+    length_astern: ArrayLike = 1.0,
+    xa: ArrayLike = 0.0,
+) -> NDArray[np.float64]:
+    """The tension of the line ahead above which the tension criterion H3 > 0 holds (Appendix M's
+    critical tension generalised), the line astern given.
+
+    a2, a1, a0 are linear in T_a, so H3 is a quadratic c2 T_a^2 + c1 T_a + c0. With c2 > 0 the
+    criterion holds for T_a above its larger real root (returned; -inf if it has none: it always
+    holds); with c2 <= 0 no tension is large enough (+inf). Without a line astern c0 = 0,
+    c1 = alpha2 and c2 = alpha1 (E1 = u D1), the roots are 0 and -alpha2/alpha1, and the result is
+    max(0, -alpha2/alpha1).
+    """
+    base = towed_ship_quartic(ship, 0.0, length_ahead, xf, tension_astern, length_astern, xa)
+    unit = towed_ship_quartic(ship, 1.0, length_ahead, xf, tension_astern, length_astern, xa)
+    a4, a3, p2, p1, p0 = base
+    q2, q1, q0 = unit[2] - p2, unit[3] - p1, unit[4] - p0
+    c2 = a3 * q2 * q1 - a4 * q1**2
+    c1 = a3 * (p2 * q1 + q2 * p1) - 2 * a4 * p1 * q1 - a3**2 * q0
+    c0 = a3 * p2 * p1 - a4 * p1**2 - a3**2 * p0
+    disc = c1**2 - 4 * c2 * c0
+    with np.errstate(divide="ignore", invalid="ignore"):
+        root = (-c1 + np.sqrt(np.maximum(disc, 0.0))) / (2 * c2)
+    return np.where(c2 > 0, np.where(disc >= 0, root, -np.inf), np.inf)[()]
+
+
 @dataclass(frozen=True)
 class TowedShipCriteria:
     """The criteria for one towed ship of a chain (arrays of the broadcast batch shape).
 
     ship: its number (2 .. N; 1 = leading); line_astern: whether it tows a line; coefficients:
     (a4, a3, a2, a1, a0) of :func:`towed_ship_quartic`; attachment_ok: a0 > 0; hurwitz: H3;
-    tension_ok: H3 > 0; coefficients_ok: a3, a2, a1 > 0; stable: all three; appendix_m: the thesis'
-    criteria for the ship behind its line ahead, the line astern left out (a :class:`ClassicalArrays`).
+    tension_ok: H3 > 0; critical_tension: :func:`critical_tension_ahead` (the line ahead's tension
+    above which H3 > 0, the line astern as given); coefficients_ok: a3, a2, a1 > 0; stable: all three;
+    appendix_m: the thesis' criteria for the ship behind its line ahead, the line astern left out
+    (a :class:`ClassicalArrays`).
     """
 
     ship: int
@@ -99,6 +144,7 @@ class TowedShipCriteria:
     attachment_ok: NDArray[np.bool_]
     hurwitz: NDArray[np.float64]
     tension_ok: NDArray[np.bool_]
+    critical_tension: NDArray[np.float64]
     coefficients_ok: NDArray[np.bool_]
     stable: NDArray[np.bool_]
     appendix_m: ClassicalArrays
@@ -112,7 +158,8 @@ class TowedShipCriteria:
             [
                 f"ship {self.ship} ({where}, neighbours on the track): "
                 f"attachment a0 = {a0:.6g} {'holds' if self.attachment_ok else 'fails'}; "
-                f"tension H3 = {h3:.6g} {'holds' if self.tension_ok else 'fails'}; "
+                f"tension H3 = {h3:.6g} {'holds' if self.tension_ok else 'fails'} "
+                f"(T above {float(self.critical_tension):.6g}); "
                 f"{'stable' if self.stable else 'unstable'}",
                 f"  Appendix M (line astern left out): xf = {float(m.xp2):g} vs Nv/Yv = {float(m.nv_over_yv):.6g}, "
                 f"critical tension {float(m.critical_tension):.6g}: {'stable' if m.stable else 'unstable'}",
@@ -141,7 +188,7 @@ def chain_classical_criteria(
         Ts, Ls, xa_k = (T[k], L[k], XA[k]) if astern else (0.0, 1.0, 0.0)
         coeffs = towed_ship_quartic(ships[k], T[j], L[j], XF[j], Ts, Ls, xa_k)
         a4, a3, a2, a1, a0 = coeffs
-        h3 = a3 * a2 * a1 - a4 * a1**2 - a3**2 * a0
+        h3 = hurwitz_determinant(coeffs)
         attachment = a0 > 0.0
         tension = h3 > 0.0
         positive = (a3 > 0.0) & (a2 > 0.0) & (a1 > 0.0)
@@ -153,6 +200,7 @@ def chain_classical_criteria(
                 attachment_ok=attachment,
                 hurwitz=h3,
                 tension_ok=tension,
+                critical_tension=critical_tension_ahead(ships[k], L[j], XF[j], Ts, Ls, xa_k),
                 coefficients_ok=positive,
                 stable=attachment & tension & positive,
                 appendix_m=classical_criteria_arrays(ships[k], T[j], L[j], XF[j], e1),
