@@ -376,7 +376,9 @@ def test_classical_criteria_miss_the_chain_instability():
     """The thesis' finding, for three ships: every towed ship passes, the chain is unstable."""
     ships = [SLICE, KAIMALINO, KAIMALINO]
     args = ([0.01, 0.005], [1.2, 1.2], [0.5, 0.5], [0.5, 0.5])
-    assert all(bool(c.stable) and bool(c.appendix_m.stable) for c in chain_classical_criteria(ships, *args))
+    crit = chain_classical_criteria(ships, *args)
+    assert all(bool(c.stable) and bool(c.appendix_m.stable) for c in crit)
+    assert "for any tension of the line ahead" in crit[0].describe() and "ship 3 (behind" in crit[1].describe()
     assert degree_of_stability(chain_matrix_tc(ships, *args, 1.2)) > 0
 
 

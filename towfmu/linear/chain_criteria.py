@@ -149,8 +149,16 @@ class TowedShipCriteria:
     stable: NDArray[np.bool_]
     appendix_m: ClassicalArrays
 
+    def _tension_text(self) -> str:
+        t = float(self.critical_tension)
+        if t == np.inf:
+            return "for no tension of the line ahead"
+        if t <= 0:
+            return "for any tension of the line ahead"
+        return f"for a line-ahead tension above {t:.6g}"
+
     def describe(self) -> str:
-        """Two or three lines for a scalar result."""
+        """Two lines for a scalar result."""
         a0, h3 = float(self.coefficients[4]), float(self.hurwitz)
         where = "between its line ahead and its line astern" if self.line_astern else "behind its line"
         m = self.appendix_m
@@ -159,7 +167,7 @@ class TowedShipCriteria:
                 f"ship {self.ship} ({where}, neighbours on the track): "
                 f"attachment a0 = {a0:.6g} {'holds' if self.attachment_ok else 'fails'}; "
                 f"tension H3 = {h3:.6g} {'holds' if self.tension_ok else 'fails'} "
-                f"(T above {float(self.critical_tension):.6g}); "
+                f"({self._tension_text()}); "
                 f"{'stable' if self.stable else 'unstable'}",
                 f"  Appendix M (line astern left out): xf = {float(m.xp2):g} vs Nv/Yv = {float(m.nv_over_yv):.6g}, "
                 f"critical tension {float(m.critical_tension):.6g}: {'stable' if m.stable else 'unstable'}",
