@@ -56,12 +56,13 @@ def test_every_command_help_shows_examples_and_exit_codes(command: str) -> None:
     assert "examples:" in p.stdout and "exit codes:" in p.stdout and "130" in p.stdout
 
 
-def _scenario_imports() -> dict[str, set[str]]:
-    """towfmu.scenario's modules -> the scenario modules each imports, at module or function level
+def _scenario_imports(package: str = "scenario") -> dict[str, set[str]]:
+    """towfmu.<package>'s modules -> the package's modules each imports, at module or function level
     (``if TYPE_CHECKING:`` blocks left out: annotations only)."""
     import ast
 
-    pkg = ROOT / "towfmu" / "scenario"
+    pkg = ROOT / "towfmu" / package
+    dotted = f"towfmu.{package}"
     mods = {p.stem for p in pkg.glob("*.py") if p.stem != "__init__"}
     graph: dict[str, set[str]] = {}
     for m in mods:
@@ -72,12 +73,12 @@ def _scenario_imports() -> dict[str, set[str]]:
         for node in ast.walk(tree):
             if id(node) in skip:
                 continue
-            if isinstance(node, ast.ImportFrom) and node.module == "towfmu.scenario":
+            if isinstance(node, ast.ImportFrom) and node.module == dotted:
                 out |= {a.name for a in node.names if a.name in mods}
-            elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith("towfmu.scenario."):
+            elif isinstance(node, ast.ImportFrom) and (node.module or "").startswith(dotted + "."):
                 out.add(node.module.split(".")[2])
             elif isinstance(node, ast.Import):
-                out |= {a.name.split(".")[2] for a in node.names if a.name.startswith("towfmu.scenario.")}
+                out |= {a.name.split(".")[2] for a in node.names if a.name.startswith(dotted + ".")}
         graph[m] = out - {m}
     return graph
 
@@ -99,3 +100,24 @@ def test_scenario_modules_import_each_other_one_way() -> None:
 
     cycles = sorted(m for m in graph if m in reach(m))
     assert not cycles, {m: sorted(graph[m]) for m in cycles}
+
+
+def test_engine_modules_import_each_other_one_way() -> None:
+    """towfmu.engines: the registry (common) imports the adapters (ecos, libcosim), which import the
+    shared helpers (support) only; no adapter imports the registry, no cycle even inside functions."""
+    graph = _scenario_imports("engines")
+    assert {"ecos", "libcosim", "support"} <= graph["common"]
+    for adapter in ("ecos", "libcosim"):
+        assert "common" not in graph[adapter] and "support" in graph[adapter], graph[adapter]
+    assert not graph["support"] & {"common", "ecos", "libcosim"}
+
+    def reach(start: str) -> set[str]:
+        seen, todo = set(), [start]
+        while todo:
+            for n in graph.get(todo.pop(), ()):
+                if n not in seen:
+                    seen.add(n)
+                    todo.append(n)
+        return seen
+
+    assert not sorted(m for m in graph if m in reach(m))

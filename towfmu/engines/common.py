@@ -1,4 +1,4 @@
-"""The same system in independent FMI engines: libcosim (libcosimpy) and ecos (ecospy).
+"""The same system in independent FMI engines: libcosim (libcosimpy) and ecos (ecospy): the registry.
 
 Both engines load the SSP package that :mod:`towfmu.ssp` writes and step it with
 a fixed-step Jacobi algorithm (every FMU steps with the inputs it was given
@@ -36,13 +36,18 @@ What each engine really does (measured on the towing pair, see tests/test_engine
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
-from typing import Dict, Mapping, Optional, Sequence, Tuple
+from typing import Dict, Optional
 
-import numpy as np
-
-from towfmu.errors import TowfmuError
+from towfmu.engines import ecos, libcosim
+from towfmu.engines.support import (  # noqa: F401 - re-exported: the adapters' shared helpers
+    EngineUnavailable,
+    load_system,
+    make_result,
+    max_differences,
+    recorded_variables,
+    steps_of,
+)
 from towfmu.master import Jacobi, SimulationResult
 from towfmu.master.algorithms import Algorithm
 from towfmu.system import SystemDescription
@@ -61,23 +66,12 @@ __all__ = [
 ENGINES: Dict[str, str] = {"libcosim": "libcosimpy", "ecos": "ecospy"}
 
 
-class EngineUnavailable(TowfmuError):
-    """The engine's Python package (or a library it needs) cannot be loaded."""
-
-
 def engine_unavailable_reason(name: str) -> Optional[str]:
     """None if the engine can be used here, else why not (for a test's skip message)."""
     if name not in ENGINES:
         return f"unknown engine {name!r}; known: {', '.join(ENGINES)}"
     try:
-        if name == "libcosim":
-            from towfmu.engines import libcosim  # noqa: F401
-
-            libcosim.load()
-        else:
-            from towfmu.engines import ecos  # noqa: F401
-
-            ecos.load()
+        (libcosim if name == "libcosim" else ecos).load()
     except EngineUnavailable as exc:
         return str(exc)
     return None
@@ -96,11 +90,10 @@ def alignment(name: str, ssp_path: Path) -> Dict[str, int]:
     if name == "libcosim":
         return {}
     if name == "ecos":
-        from towfmu.engines.ecos import ecos_alignment
         from towfmu.ssp import read_ssp
 
         system, fmu_dir = read_ssp(ssp_path)
-        return ecos_alignment(system, fmu_dir)
+        return ecos.ecos_alignment(system, fmu_dir)
     raise ValueError(f"unknown engine {name!r}; known: {', '.join(ENGINES)}")
 
 
@@ -122,101 +115,5 @@ def run_engine(
     from towfmu.archives import check_archive
 
     check_archive(ssp_path, nested=True)  # the engine unpacks it itself: the limits first
-    if name == "libcosim":
-        from towfmu.engines.libcosim import run_libcosim as run
-    else:
-        from towfmu.engines.ecos import run_ecos as run
+    run = libcosim.run_libcosim if name == "libcosim" else ecos.run_ecos
     return run(ssp_path, stop_time, step_size, output_every, system)
-
-
-# -- shared by the adapters ---------------------------------------------------------------------------
-def steps_of(stop_time: float, step_size: float) -> int:
-    """The number of macro steps from 0 to stop_time; raises if it is not whole."""
-    n = int(round(stop_time / step_size))
-    if n < 1 or not math.isclose(n * step_size, stop_time, rel_tol=1e-9, abs_tol=1e-12):
-        raise ValueError(f"stop time {stop_time} is not a positive whole number of steps {step_size}")
-    return n
-
-
-def recorded_variables(system: SystemDescription) -> Tuple[Tuple[str, str], ...]:
-    """Every (instance, variable) a run records: the signals, then the guards' variables."""
-    out = []
-    for iv in list(system.signals.values()) + [(g.instance, g.variable) for g in system.guards]:
-        if iv not in out:
-            out.append(iv)
-    return tuple(out)
-
-
-def make_result(
-    engine: str,
-    system: SystemDescription,
-    times: np.ndarray,
-    values: Mapping[Tuple[str, str], np.ndarray],
-    step_size: float,
-    n_steps: int,
-    wall_time: float,
-    extras: Optional[Dict[str, object]] = None,
-    failure: Optional[str] = None,
-) -> SimulationResult:
-    """A SimulationResult from recorded samples, truncated at the first guard violation."""
-    end = len(times)
-    completed, message = failure is None, failure or "completed"
-    for i in range(len(times)):
-        hit = next((g for g in system.guards if not abs(values[(g.instance, g.variable)][i]) < g.limit), None)
-        if hit is not None:
-            end, completed, message = i + 1, False, f"{hit.message} at t = {times[i]:.6g}"
-            break
-    signals = {sig: np.asarray(values[iv][:end], dtype=float) for sig, iv in system.signals.items()}
-    t = np.asarray(times[:end], dtype=float)
-    return SimulationResult(
-        time=t,
-        signals=signals,
-        completed=completed,
-        message=message,
-        stop_time_reached=float(t[-1]) if len(t) else 0.0,
-        wall_time=wall_time,
-        algorithm=engine,
-        step_size=step_size,
-        n_steps=n_steps,
-        extras=dict(extras or {}),
-    )
-
-
-def load_system(ssp_path: Path, system: Optional[SystemDescription]) -> SystemDescription:
-    if system is not None:
-        return system
-    from towfmu.ssp import read_ssp
-
-    return read_ssp(ssp_path)[0]
-
-
-# -- comparison -------------------------------------------------------------------------------------
-def max_differences(
-    reference: SimulationResult,
-    other: SimulationResult,
-    lags: Optional[Mapping[str, int]] = None,
-    signals: Optional[Sequence[str]] = None,
-    time_tolerance: float = 1e-9,
-) -> Dict[str, float]:
-    """max |other[k + lag] - reference[k]| per signal over the samples both have.
-
-    lags (per signal, default 0; may be negative) says which sample of `other`
-    corresponds to sample k of `reference` (see :func:`alignment`). The two must
-    share their output times (within time_tolerance [L/U]); raises ValueError otherwise."""
-    lags = lags or {}
-    n = min(len(reference.time), len(other.time))
-    if n == 0:
-        raise ValueError("nothing to compare: a result has no samples")
-    dt = float(np.max(np.abs(reference.time[:n] - other.time[:n])))
-    if dt > time_tolerance:
-        raise ValueError(f"the output times differ by up to {dt:.3g} (tolerance {time_tolerance:g})")
-    out = {}
-    for name in signals or reference.signals:
-        lag = int(lags.get(name, 0))
-        a = reference.signals[name][max(0, -lag) :]
-        b = other.signals[name][max(0, lag) :]
-        m = min(len(a), len(b))
-        if m <= 0:
-            raise ValueError(f"{name}: no overlap with lag {lag}")
-        out[name] = float(np.max(np.abs(b[:m] - a[:m])))
-    return out

@@ -20,7 +20,7 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-from towfmu.engines.common import EngineUnavailable, load_system, make_result, recorded_variables, steps_of
+from towfmu.engines.support import EngineUnavailable, load_system, make_result, recorded_variables, steps_of
 from towfmu.master import SimulationResult
 from towfmu.system import SystemDescription
 

@@ -139,7 +139,9 @@ class Hull:
         if middle:
             specs.append(VariableSpec("tension_astern", "input", "Tension of the line astern, held across a step", "N"))
             specs.append(
-                VariableSpec("gamma_astern", "input", "Angle of the line astern to the x axis, held across a step", "rad")
+                VariableSpec(
+                    "gamma_astern", "input", "Angle of the line astern to the x axis, held across a step", "rad"
+                )
             )
             inputs += ("tension_astern", "gamma_astern")
         if self.has_rudder:

@@ -284,9 +284,7 @@ def parse_si(obj: Mapping[str, Any], name: str, description: str) -> dict[str, A
     units = obj.get("units")
     if units != "SI":
         raise ScenarioError("units", f'must be "SI" (or absent for the thesis\' nondimensional form), got {units!r}')
-    from towfmu.scenario.schema import chain_lists  # the pair form or the chain form, one reader
-
-    ship_entries, line_entries = chain_lists(obj)
+    ship_entries, line_entries = sections.chain_lists(obj)  # the pair form or the chain form
     if "controller" not in obj:
         raise ScenarioError("controller", "missing")
     n = len(ship_entries)

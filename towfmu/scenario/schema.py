@@ -95,6 +95,7 @@ from towfmu.scenario.sections import (
     Towline,
     _get_number,
     _positive,
+    chain_lists,
     check_towline_angles,
     parse_ship,
     parse_simulation,
@@ -338,41 +339,6 @@ def _parse_towline(value: Any, path: str = "towline") -> Towline:
             )
         att[key] = x
     return Towline(tension, length, **att)
-
-
-def chain_lists(obj: Mapping[str, Any]) -> tuple[list[Any], list[Any]]:
-    """The ship entries (leading first) and the towline entries of a scenario object, in the pair
-    form (``ships: {leading, trailing}``, ``towline``) or the chain form (``ships: [...]``,
-    ``towlines: [...]``, N - 1 lines), checked for shape; with the paths of each entry:
-    ``ships.leading`` / ``ships.trailing`` / ``towline`` or ``ships[k]`` / ``towlines[j]``.
-    Returns ([(path, entry), ...], [(path, entry), ...])."""
-    if "ships" not in obj:
-        raise ScenarioError("ships", "missing")
-    raw = obj["ships"]
-    if isinstance(raw, list):
-        if "towline" in obj:
-            raise ScenarioError("towline", "a list of ships takes towlines: a list of N - 1 towlines")
-        if len(raw) < 2:
-            raise ScenarioError("ships", f"a tow needs at least 2 ships, got {len(raw)}")
-        if "towlines" not in obj:
-            raise ScenarioError("towlines", f"missing (a list of {len(raw) - 1} towlines for {len(raw)} ships)")
-        lines = obj["towlines"]
-        if not isinstance(lines, list):
-            raise ScenarioError("towlines", f"expected a list, got {_type_name(lines)}")
-        if len(lines) != len(raw) - 1:
-            raise ScenarioError(
-                "towlines", f"{len(raw)} ships need {len(raw) - 1} towlines (one between each two), got {len(lines)}"
-            )
-        return [(f"ships[{k}]", v) for k, v in enumerate(raw)], [(f"towlines[{j}]", v) for j, v in enumerate(lines)]
-    if "towlines" in obj:
-        raise ScenarioError("towlines", "goes with a list of ships; a pair takes towline")
-    ships = _check_object(raw, "ships", ("leading", "trailing"))
-    for key in ("leading", "trailing"):
-        if key not in ships:
-            raise ScenarioError(f"ships.{key}", "missing")
-    if "towline" not in obj:
-        raise ScenarioError("towline", "missing")
-    return [("ships.leading", ships["leading"]), ("ships.trailing", ships["trailing"])], [("towline", obj["towline"])]
 
 
 def _parse_controller(value: Any) -> Controller:
