@@ -23,7 +23,9 @@ Each construction is repeated with a second perturbation size (4x larger); a
 relative disagreement above ``check_tolerance`` is reported in ``warnings``
 (e.g. a rudder at its saturation limit, where the model is not smooth).
 
-State order: the thesis' [v2, r2, v1, r1, y2, y1, psi2, psi1].
+State order: the thesis' [v2, r2, v1, r1, y2, y1, psi2, psi1] for the pair; for a chain of N
+ships (:func:`towfmu.system.towing_chain`, instances hull1 .. hullN) the chain's
+:func:`towfmu.names.chain_state_order` (psi1, v1, r1, y1, ..., yN): 4N states.
 
 Units: the FMUs speak SI; the extractor works on the nondimensional model
 underneath (states, perturbations, step sizes and the Jacobian in prime
@@ -50,14 +52,43 @@ from towfmu.linear.eigen import EigenAnalysis, eigen_analysis
 from towfmu.master import Execution
 from towfmu.master.algorithms import make_algorithm
 from towfmu.master.hotloop import algorithm_key, compile_program, unavailable_reason
-from towfmu.names import STATE_ORDER
+from towfmu.names import STATE_ORDER, chain_state_order
 from towfmu.physics.units import RATE_UNITS, STATE_UNITS, Scale
-from towfmu.system import SystemDescription, towing_pair
+from towfmu.system import SystemDescription, towing_chain
 
-#: state name -> (instance, output variable, start parameter)
+#: state name -> (instance, output variable, start parameter), the pair's
 _STATE_VARS = {
     name: ("leading" if name.endswith("1") else "trailing", name[:-1], f"{name[:-1]}_start") for name in STATE_ORDER
 }
+
+
+def hull_instances(system: SystemDescription) -> tuple:
+    """The hull instances of a system, leading first: the pair's ("leading", "trailing") or a
+    chain's ("hull1", ..., "hullN")."""
+    comps = system.components
+    if "leading" in comps and "trailing" in comps:
+        return ("leading", "trailing")
+    n = 0
+    while f"hull{n + 1}" in comps:
+        n += 1
+    if n < 2:
+        raise ValueError(
+            "the system has neither the pair's hulls (leading, trailing) nor a chain's (hull1, hull2, ...)"
+        )
+    return tuple(f"hull{k}" for k in range(1, n + 1))
+
+
+def state_layout(system: SystemDescription) -> tuple:
+    """(state order, {state: (instance, output variable, start parameter)}) of a system's hulls:
+    the pair's :data:`STATE_ORDER` or a chain's :func:`towfmu.names.chain_state_order`."""
+    hulls = hull_instances(system)
+    if hulls == ("leading", "trailing"):
+        return STATE_ORDER, dict(_STATE_VARS)
+    order = chain_state_order(len(hulls))
+    return order, {n: (f"hull{n.lstrip('psivry')}", n.rstrip("0123456789"), f"{n.rstrip('0123456789')}_start")
+                   for n in order}  # fmt: skip
+
+
 METHODS = ("step-map", "derivatives")
 #: Initialised FMU states kept per Linearizer for reuse by later points (least recently used evicted).
 STATE_CACHE_SIZE = 256
@@ -91,14 +122,15 @@ def log_near_identity(phi: np.ndarray) -> np.ndarray:
 
 
 def system_scale(system: SystemDescription) -> Scale:
-    """The prime scale (L, U, rho) of the towing pair's hulls (the FMU defaults 1, 1, 2 if unset);
-    ValueError if the two hulls disagree."""
+    """The prime scale (L, U, rho) of the towing pair's (or a chain's) hulls (the FMU defaults 1, 1, 2
+    if unset); ValueError if two hulls disagree."""
     scales = []
-    for inst in ("leading", "trailing"):
+    for inst in hull_instances(system):
         p = system.components[inst].parameters
         scales.append(Scale(float(p.get("L", 1.0)), float(p.get("U", 1.0)), float(p.get("rho", 2.0))))
-    if scales[0] != scales[1]:
-        raise ValueError(f"the hulls' scales differ ({scales[0]} and {scales[1]}): one reference length and speed")
+    for other in scales[1:]:
+        if other != scales[0]:
+            raise ValueError(f"the hulls' scales differ ({scales[0]} and {other}): one reference length and speed")
     return scales[0]
 
 
@@ -116,7 +148,7 @@ class StepMap:
 
 @dataclass
 class LinearModel:
-    """jacobian: (8, 8) continuous-time Jacobian in state_order [per nondimensional time];
+    """jacobian: (8, 8) (a chain: (4N, 4N)) continuous-time Jacobian in state_order [per nondimensional time];
     analysis: its eigen-analysis; error_estimate: estimated absolute error of the
     entries (Frobenius); perturbation_disagreement: relative Frobenius difference of
     the Jacobians from two perturbation sizes; warnings: failed accuracy checks."""
@@ -161,15 +193,18 @@ class Linearizer:
         self.system = system
         self.compiled = compiled
         self._flow_programs: Dict[tuple, object] = {}
+        self.hulls = hull_instances(system)
+        self.state_order, self._vars = state_layout(system)
         self.execution = Execution(system, fmu_dir)
-        missing = [f"{i}.{v}" for i, v, _ in _STATE_VARS.values() if v not in self.execution.instances[i].variables]
+        missing = [f"{i}.{v}" for i, v, _ in self._vars.values() if v not in self.execution.instances[i].variables]
         if missing:
             self.execution.close()
-            raise ValueError(f"the system has no hull states {missing}: it is not the towing pair")
+            raise ValueError(f"the system has no hull states {missing}: it is not the towing pair or a chain")
         self.scale = system_scale(system)
-        # SI per prime value of each state and of its rate, in STATE_ORDER.
-        self._f_state = np.array([self.scale.factor(STATE_UNITS[n[:-1]]) for n in STATE_ORDER])
-        self._f_rate = np.array([self.scale.factor(RATE_UNITS[n[:-1]]) for n in STATE_ORDER])
+        # SI per prime value of each state and of its rate, in the state order.
+        base = [n.rstrip("0123456789") for n in self.state_order]
+        self._f_state = np.array([self.scale.factor(STATE_UNITS[b]) for b in base])
+        self._f_rate = np.array([self.scale.factor(RATE_UNITS[b]) for b in base])
         # (instance name, its parameters) -> FMU state just after initialisation with them. An
         # instance's initialised state depends on its own parameters only, so a later point whose
         # hulls (say) have the same parameters reuses their perturbed states: a region map over the
@@ -182,7 +217,7 @@ class Linearizer:
         self._initialised = False
         self._ports: Dict[tuple, Dict[str, float]] = {}
         self._port_objs = {}
-        for inst_name in ("leading", "trailing"):
+        for inst_name in self.hulls:
             for suffix in ("", "_dot"):
                 names = [f"{v}{suffix}" for v in ("v", "r", "psi", "y")]
                 port = self.execution.instances[inst_name].port(names)
@@ -214,8 +249,8 @@ class Linearizer:
         base = {name: self._initialised_state(name, x0, overrides) for name in ex.instances}
         prepared: Dict[tuple, Dict[str, object]] = {("base",): base}
         for eps in eps_list:
-            for j, name in enumerate(STATE_ORDER):
-                inst_name = _STATE_VARS[name][0]
+            for j, name in enumerate(self.state_order):
+                inst_name = self._vars[name][0]
                 for sign in (1.0, -1.0):
                     x = x0.copy()
                     x[j] += sign * eps
@@ -232,9 +267,8 @@ class Linearizer:
         params.update(self._starts(x, inst_name))
         return params
 
-    @staticmethod
-    def _key(inst_name: str, params: Mapping[str, float], starts: bool = True) -> tuple:
-        skip = () if starts else {s for i, _v, s in _STATE_VARS.values() if i == inst_name}
+    def _key(self, inst_name: str, params: Mapping[str, float], starts: bool = True) -> tuple:
+        skip = () if starts else {s for i, _v, s in self._vars.values() if i == inst_name}
         return (inst_name, tuple(sorted((k, float(v)) for k, v in params.items() if k not in skip)))
 
     def _reinitialise(self, inst_name: str, params: Mapping[str, float]) -> None:
@@ -269,14 +303,14 @@ class Linearizer:
     def _starts(self, x: np.ndarray, instance: str) -> Dict[str, float]:
         """The start parameters [SI] of one hull for the prime state vector x."""
         return {
-            _STATE_VARS[n][2]: float(v) * float(f)
-            for v, n, f in zip(x, STATE_ORDER, self._f_state, strict=False)
-            if _STATE_VARS[n][0] == instance
+            self._vars[n][2]: float(v) * float(f)
+            for v, n, f in zip(x, self.state_order, self._f_state, strict=False)
+            if self._vars[n][0] == instance
         }
 
     def _initialize_at(self, x: np.ndarray, overrides: Mapping[str, Mapping[str, float]]) -> None:
         changes: Dict[str, Dict[str, float]] = {k: dict(v) for k, v in overrides.items()}
-        for inst in ("leading", "trailing"):
+        for inst in self.hulls:
             changes.setdefault(inst, {}).update(self._starts(x, inst))
         self.execution.initialize(0.0, changes)
 
@@ -295,13 +329,13 @@ class Linearizer:
     def _state_vector(self, suffix: str = "") -> np.ndarray:
         """The prime states (suffix "") or their prime rates ("_dot") from the FMUs' SI outputs."""
         out = []
-        for name in STATE_ORDER:
-            inst_name, var, _ = _STATE_VARS[name]
+        for name in self.state_order:
+            inst_name, var, _ = self._vars[name]
             out.append(self._ports[(inst_name, suffix)][var])
         return np.array(out) / (self._f_rate if suffix else self._f_state)
 
     def _read(self, suffix: str) -> None:
-        for inst_name in ("leading", "trailing"):
+        for inst_name in self.hulls:
             port, names = self._port_objs[(inst_name, suffix)]
             self.execution.instances[inst_name].read(port)
             self._ports[(inst_name, suffix)] = dict(zip(names, port.values, strict=False))
@@ -315,7 +349,7 @@ class Linearizer:
             for name, slot in slots.items():
                 slot.value = states[name].value
             program.run_once(0.0, self.scale.to_si(h, "s"))  # a failed call raises FmuCallError, as below
-            for inst_name in ("leading", "trailing"):
+            for inst_name in self.hulls:
                 port, names = self._port_objs[(inst_name, "")]
                 self._ports[(inst_name, "")] = dict(zip(names, port.values, strict=False))
             return self._state_vector("")
@@ -342,7 +376,7 @@ class Linearizer:
             algorithm.start_program(b, c)
 
         def after(b) -> None:
-            for inst_name in ("leading", "trailing"):
+            for inst_name in self.hulls:
                 b.read_port(self.execution.instances[inst_name], self._port_objs[(inst_name, "")][0])
 
         program = compile_program(c, algorithm, before, after)
@@ -362,7 +396,10 @@ class Linearizer:
 
     def _central(self, fn, prepared, eps: float) -> np.ndarray:
         return np.column_stack(
-            [(fn(prepared[(eps, j, 1.0)]) - fn(prepared[(eps, j, -1.0)])) / (2 * eps) for j in range(len(STATE_ORDER))]
+            [
+                (fn(prepared[(eps, j, 1.0)]) - fn(prepared[(eps, j, -1.0)])) / (2 * eps)
+                for j in range(len(self.state_order))
+            ]
         )
 
     # -- public ----------------------------------------------------------------------
@@ -375,7 +412,7 @@ class Linearizer:
         overrides=None,
     ) -> StepMap:
         """The linearised discrete map of one macro step of `algorithm` at `step_size`."""
-        x0 = _operating_vector(operating_point)
+        x0 = _operating_vector(operating_point, self.state_order)
         try:
             prepared = self._prepare(x0, [eps], overrides or {})
             algo = make_algorithm(algorithm)
@@ -398,12 +435,12 @@ class Linearizer:
         with_step_map: Optional[float] = None,
         tol: float = 1e-9,
     ) -> LinearModel:
-        """The 8x8 Jacobian at `operating_point` ({state: value}, default straight-line
-        towing: all zero). with_step_map: also return the step map at that step size."""
+        """The 8x8 (a chain: 4N x 4N) Jacobian at `operating_point` ({state: value}, default
+        straight-line towing: all zero). with_step_map: also return the step map at that step size."""
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, not {method!r}")
         wall0 = _time.perf_counter()
-        x0 = _operating_vector(operating_point)
+        x0 = _operating_vector(operating_point, self.state_order)
         overrides = overrides or {}
         algo = make_algorithm(algorithm)
         big = 4 * eps
@@ -442,28 +479,29 @@ class Linearizer:
         sm = self.step_map(operating_point, with_step_map, algorithm, eps, overrides) if with_step_map else None
         return LinearModel(
             jacobian=J,
-            analysis=eigen_analysis(J, STATE_ORDER, tol),
+            analysis=eigen_analysis(J, self.state_order, tol),
             method=method,
-            operating_point=dict(zip(STATE_ORDER, map(float, x0), strict=False)),
+            operating_point=dict(zip(self.state_order, map(float, x0), strict=False)),
             perturbation=eps,
             error_estimate=err,
             perturbation_disagreement=disagreement,
             warnings=warnings,
             step_map=sm,
             wall_time=_time.perf_counter() - wall0,
+            state_order=tuple(self.state_order),
         )
 
 
-def _operating_vector(point: Optional[Mapping[str, float]]) -> np.ndarray:
+def _operating_vector(point: Optional[Mapping[str, float]], order: tuple = STATE_ORDER) -> np.ndarray:
     point = dict(point or {})
-    unknown = set(point) - set(STATE_ORDER)
+    unknown = set(point) - set(order)
     if unknown:
-        raise ValueError(f"operating point: unknown states {sorted(unknown)}; states are {', '.join(STATE_ORDER)}")
-    return np.array([float(point.get(n, 0.0)) for n in STATE_ORDER])
+        raise ValueError(f"operating point: unknown states {sorted(unknown)}; states are {', '.join(order)}")
+    return np.array([float(point.get(n, 0.0)) for n in order])
 
 
 def linearize_scenario(scenario, fmu_dir: Optional[Path] = None, **kwargs) -> LinearModel:
-    """Linearise a scenario's coupled FMUs (loads and frees the FMUs; for many points
-    use a Linearizer)."""
-    with Linearizer(towing_pair(scenario), fmu_dir) as lin:
+    """Linearise a scenario's coupled FMUs, a pair or a chain (loads and frees the FMUs; for many
+    points use a Linearizer)."""
+    with Linearizer(towing_chain(scenario), fmu_dir) as lin:
         return lin.linearize(**kwargs)

@@ -53,6 +53,26 @@ SI_CSV_COLUMNS: dict[str, tuple[str, str, str]] = {
        SIGNAL_UNITS[n].replace("rad", "deg")) for n in SIGNAL_NAMES},
 }  # fmt: skip
 
+
+def signal_unit(name: str) -> str:
+    """The SI unit of a recorded signal, a pair's (:data:`SIGNAL_UNITS`) or a chain's (``y3``, ``gamma2``)."""
+    if name in SIGNAL_UNITS:
+        return SIGNAL_UNITS[name]
+    base = name.rstrip("0123456789")
+    return SIGNAL_UNITS["gamma" if base == "gamma" else f"{base}1"]
+
+
+def si_csv_columns(names: Sequence[str] = SIGNAL_NAMES) -> dict[str, tuple[str, str, str]]:
+    """:data:`SI_CSV_COLUMNS` for any signals (a chain's :func:`towfmu.names.chain_signal_names`)."""
+    if tuple(names) == SIGNAL_NAMES:
+        return SI_CSV_COLUMNS
+    out = {"time_s": ("time", "s", "s")}
+    for n in names:
+        u = signal_unit(n)
+        out[f"{n}_{u.replace('rad', 'deg').replace('/', '_')}"] = (n, u, u.replace("rad", "deg"))
+    return out
+
+
 #: The plots of the thesis (Figs. 4-8 and 9-13): file stem -> (title, y label, signals, in degrees).
 PLOTS: dict[str, tuple[str, str, tuple[str, ...], bool]] = {
     "offsets": ("Ship offsets vs. time", "offset y [ship lengths]", ("y1", "y2"), False),
@@ -71,10 +91,10 @@ _LABELS = {
 }
 
 
-def _signals(result: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
+def _signals(result: Any, names: Sequence[str] = SIGNAL_NAMES) -> tuple[np.ndarray, dict[str, np.ndarray]]:
     time = np.asarray(result.time, dtype=float).reshape(-1)
     out = {}
-    for name in SIGNAL_NAMES:
+    for name in names:
         if name not in result.signals:
             raise KeyError(f"the result has no signal {name!r}")
         arr = np.asarray(result.signals[name], dtype=float).reshape(-1)
@@ -87,26 +107,27 @@ def _signals(result: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
 # --------------------------------------------------------------------------- CSV
 
 
-def csv_header(si: bool = False) -> list[str]:
-    """The columns of ``timeseries.csv``: :data:`CSV_COLUMNS`, or :data:`SI_CSV_COLUMNS` for an SI run."""
-    return list(SI_CSV_COLUMNS) if si else list(CSV_COLUMNS)
+def csv_header(si: bool = False, names: Sequence[str] = SIGNAL_NAMES) -> list[str]:
+    """The columns of ``timeseries.csv``: :data:`CSV_COLUMNS`, or :data:`SI_CSV_COLUMNS` for an SI run
+    (``names``: a chain's signals instead of the pair's)."""
+    return list(si_csv_columns(names)) if si else ["time", *names]
 
 
-def csv_row(time: float, values: Any, si: bool = False) -> str:
+def csv_row(time: float, values: Any, si: bool = False, names: Sequence[str] = SIGNAL_NAMES) -> str:
     """One line of ``timeseries.csv`` (with its newline): ``time`` and ``values[name]`` for each signal
     (:data:`SIGNAL_NAMES`, SI or nondimensional, angles in rad), angles written in degrees for an SI
     run, every number in the shortest form that reads back exactly (Python's float repr)."""
     if si:
         cells = [float(time)] + [
             math.degrees(float(values[n])) if unit.startswith("rad") else float(values[n])
-            for n, unit, _ in list(SI_CSV_COLUMNS.values())[1:]
+            for n, unit, _ in list(si_csv_columns(names).values())[1:]
         ]
     else:
-        cells = [float(time)] + [float(values[n]) for n in SIGNAL_NAMES]
+        cells = [float(time)] + [float(values[n]) for n in names]
     return ",".join(map(repr, cells)) + "\n"
 
 
-def write_timeseries_csv(result: Any, path: str | Path, si: bool = False) -> Path:
+def write_timeseries_csv(result: Any, path: str | Path, si: bool = False, names: Sequence[str] = SIGNAL_NAMES) -> Path:
     """Write ``time`` and every signal to a CSV file, each number in the shortest form that
     reads back exactly.
 
@@ -116,13 +137,13 @@ def write_timeseries_csv(result: Any, path: str | Path, si: bool = False) -> Pat
     returns the path.
     """
     path = Path(path)
-    time, signals = _signals(result)
-    lists = {n: signals[n].tolist() for n in SIGNAL_NAMES}
+    time, signals = _signals(result, names)
+    lists = {n: signals[n].tolist() for n in names}
     path.parent.mkdir(parents=True, exist_ok=True)
     with replacing(path, "w", encoding="utf-8", newline="") as fh:  # a link at path is replaced, not followed
-        fh.write(",".join(csv_header(si)) + "\n")
+        fh.write(",".join(csv_header(si, names)) + "\n")
         for i, t in enumerate(time.tolist()):
-            fh.write(csv_row(t, {n: lists[n][i] for n in SIGNAL_NAMES}, si))
+            fh.write(csv_row(t, {n: lists[n][i] for n in names}, si, names))
     return path
 
 

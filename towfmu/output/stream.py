@@ -36,12 +36,13 @@ class CsvStream(RowObserver):
         flush_rows: int = 500,
         flush_seconds: float = 1.0,
         si: bool = False,
+        names: Sequence[str] = SIGNAL_NAMES,
     ) -> None:
         super().__init__(every)
         self.path = Path(path)
         self.si = bool(si)
-        self.columns = tuple(csv_header(self.si))
-        self.signals = SIGNAL_NAMES
+        self.columns = tuple(csv_header(self.si, names))
+        self.signals = tuple(names)
         self.flush_rows = max(1, int(flush_rows))
         self.flush_seconds = float(flush_seconds)
         self.rows_written = 0
@@ -89,7 +90,9 @@ class CsvStream(RowObserver):
         self.open()
 
     def row(self, t: float, values: Sequence[float]) -> None:
-        self._fh.write(csv_row(t, {s: values[i] for s, i in zip(self.signals, self._order, strict=True)}, self.si))
+        self._fh.write(
+            csv_row(t, {s: values[i] for s, i in zip(self.signals, self._order, strict=True)}, self.si, self.signals)
+        )
         self.rows_written += 1
         self._unflushed += 1
         if self._unflushed >= self.flush_rows or time.monotonic() - self._last_flush >= self.flush_seconds:
