@@ -228,10 +228,15 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
     from towfmu.linear.stability import stability_report, write_linear_json
 
     try:
-        report = stability_report(scenario, args.linearize, **_system_options(args))
-        from towfmu.nonlinear.margins import attach_margins
+        if scenario.is_chain:  # the chain's verdict; margins and sensitivities: a pair's only for now
+            from towfmu.linear.chain_stability import chain_stability_report
 
-        attach_margins(report, scenario)
+            report = chain_stability_report(scenario, args.linearize, **_system_options(args))
+        else:
+            report = stability_report(scenario, args.linearize, **_system_options(args))
+            from towfmu.nonlinear.margins import attach_margins
+
+            attach_margins(report, scenario)
     except FmuMissingError as exc:
         hint = "" if "build" in str(exc) else f" (run {build_command()} to build the FMUs)"
         print_error(f"{exc}{hint}")
@@ -241,7 +246,7 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
             raise
         print_error(f"linearisation failed: {exc} (nothing simulated; wrote {out_dir / 'scenario.json'})")
         return EXIT_STOPPED
-    args.clarke = _clarke_probability(scenario)
+    args.clarke = None if scenario.is_chain else _clarke_probability(scenario)
     extra = {"clarke_scatter": args.clarke.to_json_dict()} if args.clarke is not None else None
     _write(lambda: write_linear_json(report, out_dir / "linear.json", extra), out_dir)
     print(report.format())
@@ -278,6 +283,16 @@ def _mode_period(scenario: Scenario, args: argparse.Namespace) -> float | None:
     report = getattr(args, "stability", None)
     if report is not None and report.margins is not None:
         return report.margins.mode.period
+    if scenario.is_chain:
+        if report is not None:
+            return report.analysis.critical_mode.period
+        try:
+            from towfmu.linear.chain_eigen import chain_eigen_analysis
+            from towfmu.linear.chain_stability import chain_analytic_jacobian
+
+            return chain_eigen_analysis(chain_analytic_jacobian(scenario)).critical_mode.period
+        except (TowfmuError, ValueError):
+            return None
     try:
         from towfmu.linear.stability import analytic_jacobian
         from towfmu.nonlinear.margins import least_damped_mode
@@ -331,6 +346,8 @@ def _run(args: argparse.Namespace) -> int:
     interrupts.check("reading the scenario")
     # 1. Validate everything before anything runs.
     scenario = load_with_overrides(args.scenario, args)
+    if args.report:
+        scenario.require_pair("towfmu run --report")
     if args.fmu_dir is not None and not args.fmu_dir.is_dir():
         raise ScenarioError("--fmu-dir", f"no such directory: {args.fmu_dir}")
     try:
@@ -365,7 +382,10 @@ def _run(args: argparse.Namespace) -> int:
 
     sim = scenario.simulation
     csv_path = out_dir / "timeseries.csv"
-    stream = CsvStream(csv_path, every=sim.output_every, si=scenario.is_si)  # opened at the first row
+    from towfmu.names import chain_signal_names
+
+    names = chain_signal_names(scenario.n_ships)  # the pair's SIGNAL_NAMES for N = 2
+    stream = CsvStream(csv_path, every=sim.output_every, si=scenario.is_si, names=names)  # opened at the first row
     try:
         with ProgressBar(sim.stop_time, enabled=not args.quiet, desc=scenario.name) as bar:
             result = simulate(
@@ -382,7 +402,7 @@ def _run(args: argparse.Namespace) -> int:
     if stream.rows_written == 0 and len(result.time):  # a master that does not call observers
         from towfmu.output.results import write_timeseries_csv
 
-        _write(lambda: write_timeseries_csv(result, csv_path, si=scenario.is_si), out_dir)
+        _write(lambda: write_timeseries_csv(result, csv_path, si=scenario.is_si, names=names), out_dir)
     interrupted = getattr(result, "interrupted", None)
     if interrupted is not None:
         interrupts.acknowledge()  # acknowledged: the partial results are written next
@@ -391,6 +411,8 @@ def _run(args: argparse.Namespace) -> int:
     from towfmu.output.results import format_summary, summarize, write_plots
 
     written = [scenario_json, *[p for p in [out_dir / "linear.json"] if not args.no_linearize and p.exists()], csv_path]
+    if scenario.is_chain:
+        return _chain_end(scenario, args, out_dir, result, written, interrupted)
     if not args.no_plots:
         between = None if interrupted is not None else (lambda: interrupts.check("plotting", result.stop_time_reached))
         names = (scenario.leading.name, scenario.trailing.name)
@@ -407,6 +429,28 @@ def _run(args: argparse.Namespace) -> int:
         if path is None:
             return EXIT_STOPPED
         written.append(path)
+    if not args.quiet:
+        print(f"wrote        {', '.join(str(p) for p in written)}")
+    if interrupted is not None:
+        raise Interrupted(interrupted, result.stop_time_reached, f"the run; results up to then in {out_dir}")
+    if not result.completed:
+        print(
+            f"stopped early at t = {result.stop_time_reached:g}: {result.message}; results up to then in {out_dir}",
+            file=sys.stderr,
+        )
+        return EXIT_STOPPED
+    return EXIT_OK
+
+
+def _chain_end(scenario: Scenario, args: argparse.Namespace, out_dir: Path, result: Any, written: list,
+               interrupted: Any) -> int:  # fmt: skip
+    """Plots, summary and exit status of a chain's run (the pair's in :func:`_run`)."""
+    from towfmu.output.chain_results import format_chain_summary, write_chain_plots
+
+    if not args.no_plots:
+        between = None if interrupted is not None else (lambda: interrupts.check("plotting", result.stop_time_reached))
+        written += _write(lambda: write_chain_plots(result, out_dir, scenario, between=between), out_dir)
+    print(format_chain_summary(result, scenario, mode_period=_mode_period(scenario, args)))
     if not args.quiet:
         print(f"wrote        {', '.join(str(p) for p in written)}")
     if interrupted is not None:

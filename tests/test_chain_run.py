@@ -1,0 +1,57 @@
+"""``towfmu run`` on a chain (issue 20): the extractor against the closed form, the verdict, the files."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from towfmu.cli.run import main
+from towfmu.linear.chain_stability import chain_analytic_jacobian
+from towfmu.linear.extract import Linearizer
+from towfmu.names import chain_signal_names, chain_state_order
+from towfmu.scenario import load_scenario, parse_scenario
+from towfmu.system import towing_chain
+
+
+def test_extractor_matches_the_closed_form_for_three_unequal_ships(fmu_dir) -> None:
+    sc = parse_scenario({
+        "name": "c3", "ships": ["SLICE", {"base": "Kaimalino", "Nv": -0.004}, {"base": "Kaimalino", "m": 0.02}],
+        "towlines": [{"tension": 0.02, "length": 1.5, "attachment_leading": 0.3},
+                     {"tension": 0.01, "length": 1.2, "attachment_leading": 0.35, "attachment_trailing": 0.45}],
+        "controller": {"time_constant": 1.0},
+    })  # fmt: skip
+    with Linearizer(towing_chain(sc), fmu_dir) as lin:
+        model = lin.linearize()
+    A = chain_analytic_jacobian(sc)
+    assert model.state_order == chain_state_order(3) and model.jacobian.shape == (12, 12)
+    assert np.max(np.abs(model.jacobian - A)) < 1e-8 * np.max(np.abs(A))
+
+
+def test_run_prints_the_chains_verdict(fmu_dir, tmp_path, capsys) -> None:
+    out = tmp_path / "c3"
+    assert main(["chain3", "--stop-time", "20", "--out", str(out), "--no-plots", "--quiet"]) == 0
+    text = capsys.readouterr().out
+    assert "linearised the chain of 3 ships" in text and "=> coupled verdict: stable" in text
+    assert "ship 2 (between its line ahead and its line astern" in text and "ship 3 (behind its line" in text
+    assert "least-damped mode: ship 3 moves most" in text and "pair only for now" in text
+    linear = json.loads((out / "linear.json").read_text())
+    assert linear["n_ships"] == 3 and linear["verdict"] == "stable" and linear["max_abs_difference"] < 1e-8
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header == ["time", *chain_signal_names(3)]
+    assert json.loads((out / "scenario.json").read_text()) == load_scenario("chain3").source | {
+        "simulation": {**load_scenario("chain3").source["simulation"], "stop_time": 20.0}
+    }
+
+
+def test_pair_only_options_refuse_a_chain(tmp_path, capsys) -> None:
+    assert main(["chain3", "--report", "--out", str(tmp_path / "r"), "--stop-time", "0"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == "error: ships: a chain of 3 ships: towfmu run --report supports a pair (2 ships) only for now"
+
+
+@pytest.mark.parametrize("method", ["analytic", "cosim"])
+def test_run_linearises_a_chain_either_way(fmu_dir, tmp_path, capsys, method: str) -> None:
+    assert main(["chain3", "--stop-time", "0", "--linearize", method, "--out", str(tmp_path / method)]) == 0
+    assert "coupled verdict: stable" in capsys.readouterr().out
