@@ -13,6 +13,7 @@ from towfmu.engines.chain_reference import ChainOde, chain_initial_state, solve_
 from towfmu.engines.master import simulate_scenario
 from towfmu.master import Execution, GaussSeidel, Jacobi, PredictorCorrector, SecondOrder, hotloop
 from towfmu.names import chain_signal_names
+from towfmu.physics.ships import HULL_COEFFICIENT_NAMES
 from towfmu.scenario import check_gains, load_scenario, parse_scenario
 from towfmu.system import chain_instances, towing_chain, towing_pair
 
@@ -112,3 +113,41 @@ def test_two_list_runs_as_the_pair_bit_for_bit(fmu_dir, scenarios_dir) -> None:
     assert a.signals.keys() == b.signals.keys()
     for name in a.signals:
         np.testing.assert_array_equal(a.signals[name], b.signals[name], err_msg=name)
+
+
+@pytest.fixture(scope="module")
+def chain3_ssp(fmu_dir, tmp_path_factory, chain3):
+    from towfmu.ssp import write_ssp
+
+    path = tmp_path_factory.mktemp("ssp") / "chain3.ssp"
+    write_ssp(towing_chain(chain3), path, fmu_dir, 0.0, 20.0, 0.01)
+    return path
+
+
+def test_ssp_round_trip_of_a_chain(chain3_ssp, chain3) -> None:
+    from towfmu.ssp import read_ssp
+    from towfmu.system import scenario_source
+
+    system, _fmus = read_ssp(chain3_ssp)
+    assert system == towing_chain(chain3)
+    back = parse_scenario(scenario_source(system, 20.0, 0.01))
+    hull = [[getattr(s, k) for k in HULL_COEFFICIENT_NAMES] for s in chain3.ships]
+    assert [[getattr(s, k) for k in HULL_COEFFICIENT_NAMES] for s in back.ships] == hull
+    assert back.towlines == chain3.towlines and back.leading.Ydelta == chain3.leading.Ydelta
+    assert back.initial == chain3.initial and back.n_ships == 3
+
+
+@pytest.mark.parametrize("engine", ["libcosim", "ecos"])
+def test_independent_engines_run_a_chain(chain3_ssp, engine: str) -> None:
+    from towfmu.engines import alignment, engine_unavailable_reason, max_differences, reference_algorithm, run_engine
+    from towfmu.master import simulate
+    from towfmu.ssp import read_ssp
+
+    reason = engine_unavailable_reason(engine)
+    if reason:
+        pytest.skip(reason)
+    result = run_engine(engine, chain3_ssp, 10.0, 0.01, 1)
+    system, fmus = read_ssp(chain3_ssp)
+    ours = simulate(system, 10.0, 0.01, reference_algorithm(engine), 1, fmu_dir=fmus)
+    assert result.completed and tuple(result.signals) == chain_signal_names(3)
+    assert max(max_differences(ours, result, alignment(engine, chain3_ssp)).values()) < 1e-12

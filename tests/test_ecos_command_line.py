@@ -24,7 +24,7 @@ from towfmu.fmu.loader import find_compiler, python_library
 from towfmu.master import Jacobi, simulate
 from towfmu.scenario import load_scenario
 from towfmu.ssp import PARAMETER_SET, scenario_ssp_bytes
-from towfmu.system import towing_pair
+from towfmu.system import towing_chain, towing_pair
 
 ROOT = Path(__file__).resolve().parents[1]
 SCENARIOS = sorted((ROOT / "scenarios").glob("*.json"))
@@ -104,7 +104,7 @@ def test_each_bundled_ssp_runs_with_an_empty_environment(ecos, fmu_dir, plain_fm
     header, data = _csv(tmp_path / "clean" / f"{scenario.stem}.csv")
     assert len(data) == int(round(STOP / STEP)) + 1  # t = 0, 0.01, ..., 2
     # ecos' hull states are towfmu's Jacobi(initial_propagation=True) ones (tests/test_engines.py), here to 6 decimals
-    system = towing_pair(load_scenario(scenario))
+    system = towing_chain(load_scenario(scenario))
     ours = simulate(system, STOP, STEP, Jacobi(initial_propagation=True), 1, fmu_dir=fmu_dir)
     col = {name.split("[")[0]: i for i, name in enumerate(header)}
     for name in ("y1", "y2", "psi1", "psi2", "v1", "v2", "r1", "r2"):

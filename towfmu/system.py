@@ -389,3 +389,67 @@ def pair_scenario_source(system: SystemDescription, stop_time: float, step_size:
         "initial": initial,
         "simulation": simulation,
     }
+
+
+def scenario_source(system: SystemDescription, stop_time: float, step_size: float) -> Dict[str, object]:
+    """The scenario dict whose :func:`towing_chain` is `system`, a pair's (:func:`pair_scenario_source`)
+    or a chain's (instances hull1 .. hullN, towline1 .., controller; the chain form of the scenario).
+    Raises ValueError if the system is neither or its parameters disagree."""
+    comps = system.components
+    if "leading" in comps:
+        return pair_scenario_source(system, stop_time, step_size)
+    n = 0
+    while f"hull{n + 1}" in comps:
+        n += 1
+    if n < 3:
+        raise ValueError(
+            "not the towing pair (instances leading, trailing, ...) nor a chain (hull1, hull2, hull3, ...)"
+        )
+    names = chain_instances(n)
+    for inst, fmu in names.items():
+        if inst not in comps or comps[inst].fmu != fmu:
+            raise ValueError(f"not a chain of {n} ships: no instance {inst!r} of {fmu}")
+    p = {inst: dict(comps[inst].parameters) for inst in names}
+    scales = {Scale(float(p[h].get("L", 1.0)), float(p[h].get("U", 1.0)), float(p[h].get("rho", 2.0)))
+              for h in names if h.startswith("hull")}  # fmt: skip
+    if len(scales) != 1:
+        raise ValueError(f"the hulls' scales differ: {sorted(map(str, scales))}")
+    (scale,) = scales
+
+    def ship(k: int) -> Dict[str, float]:
+        inst = f"hull{k}"
+        keys = list(HULL_COEFFICIENTS) + (["Ydelta", "Ndelta"] if k == 1 else [])
+        missing = [key for key in keys if key not in p[inst]]
+        if missing:
+            raise ValueError(f"{inst}: parameters {missing} are not set")
+        return {key: p[inst][key] for key in keys}
+
+    lines = []
+    for j in range(1, n):
+        tow = p[f"towline{j}"]
+        for inst, key, hull_key in ((f"hull{j}", "xp1", "attachment" if j == 1 else "attachment_astern"),
+                                    (f"hull{j + 1}", "xp2", "attachment")):  # fmt: skip
+            value = p[inst].get(hull_key)
+            if value is not None and key in tow and tow[key] != value:
+                raise ValueError(f"{inst}.{hull_key} = {value} but towline{j}.{key} = {tow[key]}")
+        lines.append({"tension": tow["tension_parameter"], "length": tow["length"],
+                      "attachment_leading": tow["xp1"], "attachment_trailing": tow["xp2"]})  # fmt: skip
+    initial = {f"{state}{k}": p[f"hull{k}"][f"{state}_start"] for k in range(1, n + 1)
+               for state in ("y", "psi", "v", "r") if f"{state}_start" in p[f"hull{k}"]}  # fmt: skip
+    ctl = p["controller"]
+    controller = {"gains": {k: ctl[k] for k in GAIN_NAMES}, "rudder_limit": ctl.get("rudder_limit", 0.4)}
+    simulation = {"stop_time": stop_time, "step_size": step_size, "output_interval": step_size}
+    ships = [ship(k) for k in range(1, n + 1)]
+    if scale == NONDIMENSIONAL:
+        return {"name": system.name, "ships": ships, "towlines": lines, "controller": controller,
+                "initial": initial, "simulation": simulation}  # fmt: skip
+    entries: list = []
+    for k, coeffs in enumerate(ships, start=1):
+        entry: Dict[str, object] = {"name": f"ship {k}", "length": scale.length}
+        if k == 1:
+            entry["rudder"] = {"Ydelta": coeffs.pop("Ydelta"), "Ndelta": coeffs.pop("Ndelta")}
+        entry["coefficients"] = coeffs
+        entries.append(entry)
+    return {"name": system.name, "units": "SI", "speed": scale.speed, "water_density": scale.density,
+            "ships": entries, "towlines": lines, "controller": controller, "initial": initial,
+            "simulation": simulation}  # fmt: skip

@@ -191,7 +191,7 @@ def _scenario_from_ssp(path: Path, args: argparse.Namespace) -> dict:
     system (its SSD: components, connections, parameters) is kept in args.system
     and is what runs."""
     from towfmu.ssp import SspError, read_ssp, read_ssp_experiment
-    from towfmu.system import pair_scenario_source
+    from towfmu.system import scenario_source
 
     if not path.exists():
         raise ScenarioError(str(path), "no such file")
@@ -200,9 +200,9 @@ def _scenario_from_ssp(path: Path, args: argparse.Namespace) -> dict:
         experiment = read_ssp_experiment(path)
         step = float(experiment.get("stepSize", 0.01))
         stop = float(experiment.get("stopTime", 200.0)) - float(experiment.get("startTime", 0.0))
-        source = pair_scenario_source(system, stop, step)
+        source = scenario_source(system, stop, step)
     except (SspError, ValueError, KeyError) as exc:
-        raise ScenarioError(str(path), f"not an SSP package of the towing pair: {exc}") from None
+        raise ScenarioError(str(path), f"not an SSP package of the towing pair or a chain: {exc}") from None
     every = max(1, round(0.1 / step))  # record about every 0.1 time units
     source["simulation"]["output_interval"] = every * step
     source["description"] = f"SSP package {path.name}"
