@@ -86,9 +86,9 @@ def test_model_description_is_completed(built, name):
 def test_cli_lists_what_it_built(tmp_path):
     cmd = [sys.executable, str(ROOT / "build_fmus.py"), "--out", str(tmp_path)]
     first = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
-    assert first.count("built  ") == 4 and str(tmp_path) in first
+    assert first.count("built  ") == len(FMUS) and str(tmp_path) in first
     second = subprocess.run(cmd, capture_output=True, text=True, check=True).stdout
-    assert second.count("(up to date)") == 4
+    assert second.count("(up to date)") == len(FMUS)
     bad = subprocess.run([*cmd, "Hull"], capture_output=True, text=True)
     assert bad.returncode == 2 and "unknown FMU 'Hull'" in bad.stderr
 

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 
 from towfmu.fmu.catalog import FMUS, fmu_path
-from towfmu.fmu.docs import DOCUMENTATION_MEMBER, connection_rows, connection_table_markdown, instance_of
+from towfmu.fmu.docs import DOCUMENTATION_MEMBER, connection_table_markdown, documented_connections
 from towfmu.system import PAIR_CONNECTIONS
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -50,9 +50,8 @@ def test_each_fmu_documents_every_variable_the_host_and_its_connections(fmu_dir,
     assert "Every quantity is nondimensional" not in page and "SI" in page
     assert "The scope of this thesis is to study the stability of two ships in close proximity towing" in page
     assert "documentation/licenses/" in page
-    inst = instance_of(name)
-    mine = [r for r in connection_rows() if inst in (r[3].split(".")[0], r[4].split(".")[0])]
-    assert mine and all([n, src, dst] in _rows(page) for n, src, dst, _, _ in mine)
+    mine = documented_connections(name)
+    assert mine and all([n, src, dst] in _rows(page) for n, src, dst in mine)
 
 
 def test_the_interoperability_doc_has_the_13_connections():

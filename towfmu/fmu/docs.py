@@ -11,7 +11,7 @@ towfmu/physics/equations.py.
 from __future__ import annotations
 
 import html
-from typing import List, Sequence, Tuple
+from typing import List, Mapping, Optional, Sequence, Tuple
 
 from towfmu.fmu.catalog import FmuSpec
 from towfmu.fmu.loader import Loader, host_requirements
@@ -112,13 +112,29 @@ def instance_of(identifier: str) -> str:
     return {fmu: inst for inst, fmu in PAIR_INSTANCES.items()}.get(identifier, "hull2")
 
 
-def connection_rows(connections: Sequence[Connection] = PAIR_CONNECTIONS) -> List[Tuple[str, str, str, str, str]]:
-    """(number, from FMU.output, to FMU.input, from instance.output, to instance.input) per connection."""
+def connection_rows(
+    connections: Sequence[Connection] = PAIR_CONNECTIONS, instances: Optional[Mapping[str, str]] = None
+) -> List[Tuple[str, str, str, str, str]]:
+    """(number, from FMU.output, to FMU.input, from instance.output, to instance.input) per connection
+    (``instances``: instance -> FMU, the pair's by default)."""
+    names = PAIR_INSTANCES if instances is None else instances
     rows = []
     for i, c in enumerate(connections, start=1):
         (si, sv), (ti, tv) = c.source, c.target
-        rows.append((str(i), f"{PAIR_INSTANCES[si]}.{sv}", f"{PAIR_INSTANCES[ti]}.{tv}", f"{si}.{sv}", f"{ti}.{tv}"))
+        rows.append((str(i), f"{names[si]}.{sv}", f"{names[ti]}.{tv}", f"{si}.{sv}", f"{ti}.{tv}"))
     return rows
+
+
+def documented_connections(identifier: str) -> List[Tuple[str, str, str]]:
+    """(number, from FMU.output, to FMU.input) of the connections an FMU's page lists: the pair's for
+    the pair's four FMUs, those of a chain of three (its hull2) for MiddleHull."""
+    from towfmu.system import chain_connections, chain_instances
+
+    inst = instance_of(identifier)
+    rows = (
+        connection_rows(chain_connections(3), chain_instances(3)) if identifier == "MiddleHull" else connection_rows()
+    )
+    return [(n, src, dst) for n, src, dst, isrc, idst in rows if inst in (isrc.split(".")[0], idst.split(".")[0])]
 
 
 def connection_table_markdown(connections: Sequence[Connection] = PAIR_CONNECTIONS) -> str:
@@ -165,12 +181,16 @@ def fmu_documentation(spec: FmuSpec, loader: Loader) -> str:
         (name, f"{UNIT_MEANINGS[name]} ({' '.join(f'{b}^{e}' for b, e in exps.items()) or 'dimensionless'})")
         for name, exps in UNIT_DEFINITIONS.items()
     ]
+    links = documented_connections(spec.model_identifier)
     inst = instance_of(spec.model_identifier)
-    links = [
-        (n, src, dst)
-        for n, src, dst, isrc, idst in connection_rows()
-        if isrc.split(".")[0] == inst or idst.split(".")[0] == inst
-    ]
+    where = (
+        "In a chain of three ships (a tandem tow) this FMU is the instance <code>hull2</code>, between "
+        "<code>towline1</code> ahead and <code>towline2</code> astern (a longer chain has one per middle "
+        "ship). Its connections there (the outputs of one step are the inputs of the next):"
+        if spec.model_identifier == "MiddleHull"
+        else f"In the towing pair this FMU is the instance <code>{html.escape(inst)}</code>. Its connections "
+        "to the other three FMUs (the pair has 13; the outputs of one step are the inputs of the next):"
+    )
     requirements = (
         "The model runs in CPython 3.10 or later, any version: the Linux binary behind the loader is "
         "towfmu's wrapper built for CPython's stable ABI (Py_LIMITED_API 3.10), and the bundled code is "
@@ -212,8 +232,7 @@ def fmu_documentation(spec: FmuSpec, loader: Loader) -> str:
         "<h2>Source</h2>",
         f"<p>{html.escape(source)} Licences: documentation/licenses/ (towfmu, MIT; pythonfmu, MIT).</p>",
         "<h2>Connections</h2>",
-        f"<p>In the towing pair this FMU is the instance <code>{html.escape(inst)}</code>. Its connections "
-        "to the other three FMUs (the pair has 13; the outputs of one step are the inputs of the next):</p>",
+        f"<p>{where}</p>",
         _table(["#", "from (FMU.output)", "to (FMU.input)"], links),
         "</body></html>",
         "",

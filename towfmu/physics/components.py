@@ -312,13 +312,20 @@ class Hull:
         return None
 
     def _middle_step(self, step_size: float, n: int) -> Optional[str]:
-        fl, ft, fv, fr, fF = self._f[:5]
-        v, r, psi, y = advance_middle_hull(
-            self._c, self.attachment / fl, self.tension / fF, self.gamma,
-            self.attachment_astern / fl, self.tension_astern / fF, self.gamma_astern,
-            (self.v / fv, self.r / fr, self.psi, self.y / fl), step_size / ft, n,
-        )  # fmt: skip
-        v, r, y = v * fv, r * fr, y * fl
+        if self._unit:  # the thesis' nondimensional case: nothing to convert
+            v, r, psi, y = advance_middle_hull(
+                self._c, self.attachment, self.tension, self.gamma,
+                self.attachment_astern, self.tension_astern, self.gamma_astern,
+                (self.v, self.r, self.psi, self.y), step_size, n,
+            )  # fmt: skip
+        else:
+            fl, ft, fv, fr, fF = self._f[:5]
+            v, r, psi, y = advance_middle_hull(
+                self._c, self.attachment / fl, self.tension / fF, self.gamma,
+                self.attachment_astern / fl, self.tension_astern / fF, self.gamma_astern,
+                (self.v / fv, self.r / fr, self.psi, self.y / fl), step_size / ft, n,
+            )  # fmt: skip
+            v, r, y = v * fv, r * fr, y * fl
         if not all(math.isfinite(x) for x in (v, r, psi, y)):
             return f"the {self.role} hull's state is no longer finite: v, r, psi, y = {v!r}, {r!r}, {psi!r}, {y!r}"
         self.v, self.r, self.psi, self.y = v, r, psi, y

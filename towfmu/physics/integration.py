@@ -152,25 +152,46 @@ def advance_middle_hull(
     substeps: int,
 ) -> State:
     """Advance a middle hull's (v, r, psi, y) by step_size with `substeps` RK4 steps, both lines'
-    inputs held (the four stages of :func:`middle_hull_rates`)."""
+    inputs held: the four stages of :func:`middle_hull_rates` written out, as :func:`advance_hull`
+    (the inner loop of a chain's every middle-hull doStep)."""
     v, r, psi, y = state
     h = step_size / substeps
     h2 = 0.5 * h
     h6 = h / 6.0
-
-    def f(v: float, r: float, psi: float) -> Tuple[float, float, float]:
-        d = middle_hull_rates(c, attachment, tension, gamma, attachment_astern, tension_astern, gamma_astern, v, r, psi)
-        return d[0], d[1], d[3]
-
+    ta, tb = -tension, tension_astern  # Y = ta sa + tb sb
+    na, nb = -attachment * tension, -attachment_astern * tension_astern  # N = na sa + nb sb
+    Avv, Avr, Ev, Fv, Arv, Arr, Er, Fr, u = c.Avv, c.Avr, c.Ev, c.Fv, c.Arv, c.Arr, c.Er, c.Fr, c.u
+    sin, cos = math.sin, math.cos
+    ga, gb = gamma, gamma_astern
     for _ in range(substeps):
-        k1v, k1r, k1y = f(v, r, psi)
-        v2, r2, p2 = v + h2 * k1v, r + h2 * k1r, psi + h2 * r
-        k2v, k2r, k2y = f(v2, r2, p2)
-        v3, r3, p3 = v + h2 * k2v, r + h2 * k2r, psi + h2 * r2
-        k3v, k3r, k3y = f(v3, r3, p3)
-        v4, r4, p4 = v + h * k3v, r + h * k3r, psi + h * r3
-        k4v, k4r, k4y = f(v4, r4, p4)
         r1 = r
+        sa, sb = sin(psi + ga), sin(psi + gb)
+        Y = ta * sa + tb * sb
+        N = na * sa + nb * sb
+        k1v = Avv * v + Avr * r + Ev * Y + Fv * N
+        k1r = Arv * v + Arr * r + Er * Y + Fr * N
+        k1y = u * sin(psi) + v * cos(psi)
+        v2, r2, p2 = v + h2 * k1v, r + h2 * k1r, psi + h2 * r
+        sa, sb = sin(p2 + ga), sin(p2 + gb)
+        Y = ta * sa + tb * sb
+        N = na * sa + nb * sb
+        k2v = Avv * v2 + Avr * r2 + Ev * Y + Fv * N
+        k2r = Arv * v2 + Arr * r2 + Er * Y + Fr * N
+        k2y = u * sin(p2) + v2 * cos(p2)
+        v3, r3, p3 = v + h2 * k2v, r + h2 * k2r, psi + h2 * r2
+        sa, sb = sin(p3 + ga), sin(p3 + gb)
+        Y = ta * sa + tb * sb
+        N = na * sa + nb * sb
+        k3v = Avv * v3 + Avr * r3 + Ev * Y + Fv * N
+        k3r = Arv * v3 + Arr * r3 + Er * Y + Fr * N
+        k3y = u * sin(p3) + v3 * cos(p3)
+        v4, r4, p4 = v + h * k3v, r + h * k3r, psi + h * r3
+        sa, sb = sin(p4 + ga), sin(p4 + gb)
+        Y = ta * sa + tb * sb
+        N = na * sa + nb * sb
+        k4v = Avv * v4 + Avr * r4 + Ev * Y + Fv * N
+        k4r = Arv * v4 + Arr * r4 + Er * Y + Fr * N
+        k4y = u * sin(p4) + v4 * cos(p4)
         v += h6 * (k1v + 2.0 * (k2v + k3v) + k4v)
         r += h6 * (k1r + 2.0 * (k2r + k3r) + k4r)
         psi += h6 * (r1 + 2.0 * (r2 + r3) + r4)
