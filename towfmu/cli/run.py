@@ -279,27 +279,32 @@ def _system_options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def _mode_period(scenario: Scenario, args: argparse.Namespace) -> float | None:
-    """The least-damped mode's period [time units] (closed form), for the envelope verdict."""
+    """The least-damped mode's period (closed form) in the run's time unit (s for an SI scenario, as
+    the run's clock), for the envelope verdict."""
     report = getattr(args, "stability", None)
+    period = None
     if report is not None and report.margins is not None:
-        return report.margins.mode.period
-    if scenario.is_chain:
-        if report is not None:
-            return report.analysis.critical_mode.period
+        period = report.margins.mode.period
+    elif scenario.is_chain:
         try:
-            from towfmu.linear.chain_eigen import chain_eigen_analysis
-            from towfmu.linear.chain_stability import chain_analytic_jacobian
+            if report is not None:
+                period = report.analysis.critical_mode.period
+            else:
+                from towfmu.linear.chain_eigen import chain_eigen_analysis
+                from towfmu.linear.chain_stability import chain_analytic_jacobian
 
-            return chain_eigen_analysis(chain_analytic_jacobian(scenario)).critical_mode.period
+                period = chain_eigen_analysis(chain_analytic_jacobian(scenario)).critical_mode.period
         except (TowfmuError, ValueError):
             return None
-    try:
-        from towfmu.linear.stability import analytic_jacobian
-        from towfmu.nonlinear.margins import least_damped_mode
+    else:
+        try:
+            from towfmu.linear.stability import analytic_jacobian
+            from towfmu.nonlinear.margins import least_damped_mode
 
-        return least_damped_mode(analytic_jacobian(scenario)).period
-    except (TowfmuError, ValueError):
-        return None
+            period = least_damped_mode(analytic_jacobian(scenario)).period
+        except (TowfmuError, ValueError):
+            return None
+    return None if period is None else scenario.user_units.to_user(period, "time")
 
 
 def _write_report(scenario: Scenario, args: argparse.Namespace, out_dir: Path, result: Any = None,
