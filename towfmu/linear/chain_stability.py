@@ -18,15 +18,12 @@ import numpy as np
 
 from towfmu.linear.chain import chain_matrix
 from towfmu.linear.chain_criteria import TowedShipCriteria, chain_classical_criteria
-from towfmu.linear.chain_eigen import ChainEigenAnalysis, chain_eigen_analysis, format_chain_table
-from towfmu.names import chain_state_order
-from towfmu.physics.units import Scale
+from towfmu.linear.chain_eigen import ChainEigenAnalysis, chain_eigen_analysis
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
+from towfmu.presentation.chain import PAIR_ONLY  # noqa: F401 - what a chain's run does not analyse yet
 from towfmu.scenario import Scenario
 
 __all__ = ["ChainStabilityReport", "chain_analytic_jacobian", "chain_stability_report", "scenario_stability_report"]
-
-#: What a chain's run does not analyse yet (said in the text and in linear.json).
-PAIR_ONLY = "margins and sensitivities are computed for a pair only for now (not for a chain)"
 
 
 def _line_arrays(scenario: Scenario) -> tuple[list[float], list[float], list[float], list[float]]:
@@ -58,7 +55,7 @@ class ChainStabilityReport:
     max_abs_difference: Optional[float]
     classical: list[TowedShipCriteria]
     extraction: Optional[object] = None  # towfmu.linear.extract.LinearModel
-    scale: Optional[Scale] = None
+    units: Units = NONDIMENSIONAL_UNITS  # the scenario's (SI or nondimensional), for the text and JSON
     warnings: tuple = ()
     margins: None = None  # the pair's margins: not for a chain yet (PAIR_ONLY)
     sensitivities: None = None
@@ -72,86 +69,16 @@ class ChainStabilityReport:
         return all(bool(c.stable) for c in self.classical)
 
     def to_json_dict(self) -> dict:
-        a = self.analysis
-        out = {
-            "n_ships": self.n_ships,
-            "state_order": list(chain_state_order(self.n_ships)),
-            "jacobian": self.jacobian.tolist(),
-            "eigenvalues": [[float(m.eigenvalue.real), float(m.eigenvalue.imag)] for m in a.modes],
-            "degree_of_stability": float(a.degree_of_stability),
-            "stable": bool(a.analysis.stable),
-            "verdict": a.verdict,
-            "method": self.method,
-            "analytic_jacobian": None if self.analytic_jacobian is None else self.analytic_jacobian.tolist(),
-            "max_abs_difference": self.max_abs_difference,
-            "modes": [m.to_json_dict() for m in a.modes],
-            "critical_mode": a.critical_mode.to_json_dict(),
-            "classical_criteria": [
-                {
-                    "ship": c.ship,
-                    "line_astern": c.line_astern,
-                    "attachment_ok": bool(c.attachment_ok),
-                    "hurwitz": float(c.hurwitz),
-                    "tension_ok": bool(c.tension_ok),
-                    "critical_tension_ahead": float(c.critical_tension),
-                    "stable": bool(c.stable),
-                    "appendix_m_stable": bool(c.appendix_m.stable),
-                }
-                for c in self.classical
-            ],
-            "classical_stable": self.classical_stable,
-            "not_analysed": PAIR_ONLY,
-        }
-        if self.scale is not None:
-            per_second = self.scale.factor("1/s")
-            out["reference_length_m"] = self.scale.length
-            out["speed_m_s"] = self.scale.speed
-            out["water_density_kg_m3"] = self.scale.density
-            out["eigenvalues_per_second"] = [[z[0] * per_second, z[1] * per_second] for z in out["eigenvalues"]]
-            out["degree_of_stability_per_second"] = float(a.degree_of_stability) * per_second
-        if self.extraction is not None:
-            x = self.extraction
-            out["extraction"] = {
-                "method": x.method,
-                "perturbation": x.perturbation,
-                "error_estimate": x.error_estimate,
-                "perturbation_disagreement": x.perturbation_disagreement,
-                "warnings": list(x.warnings),
-                "wall_time_s": x.wall_time,
-            }
-        out["warnings"] = [w.to_json_dict() for w in self.warnings]
-        return out
+        """``linear.json`` (:func:`towfmu.presentation.chain.chain_stability_json`)."""
+        from towfmu.presentation.chain import chain_stability_json
+
+        return chain_stability_json(self, self.units)
 
     def format(self) -> str:
-        a = self.analysis
-        lines = [
-            f"linearised the chain of {self.n_ships} ships at straight-line towing ({self.method}; "
-            f"{4 * self.n_ships} states; 'ship' = the ship that moves most in each mode, 1 = leading):",
-            format_chain_table(a),
-        ]
-        if self.scale is not None:
-            per_second = self.scale.factor("1/s")
-            lines.append(
-                f"rates above per L/U = {self.scale.time:.6g} s (L = {self.scale.length:g} m, U = "
-                f"{self.scale.speed:g} m/s): degree of stability {a.degree_of_stability * per_second:.6e} 1/s"
-            )
-        if self.max_abs_difference is not None:
-            lines.append(f"co-simulation vs closed-form Jacobian: largest difference {self.max_abs_difference:.3e}")
-        if self.extraction is not None:
-            lines += [f"warning: {w}" for w in self.extraction.warnings]
-        lines += [c.describe() for c in self.classical]
-        crit = a.critical_mode
-        lines.append(
-            f"least-damped mode: ship {crit.dominant_ship} moves most "
-            f"({crit.ship_share[crit.dominant_ship - 1]:.0%} of the mode)"
-        )
-        classical = "stable" if self.classical_stable else "unstable"
-        if self.classical_stable and a.verdict == "unstable":
-            lines.append("=> the classical criteria call every towed ship stable; the coupled chain is UNSTABLE")
-        else:
-            lines.append(f"=> coupled verdict: {a.verdict}; classical verdict (every towed ship): {classical}")
-        lines.append(f"note: {PAIR_ONLY}")
-        return "\n".join(lines)
+        """The lines ``towfmu run`` prints (:func:`towfmu.presentation.chain.chain_stability_text`)."""
+        from towfmu.presentation.chain import chain_stability_text
+
+        return chain_stability_text(self, self.units)
 
 
 def chain_stability_report(
@@ -185,7 +112,7 @@ def chain_stability_report(
         diff,
         classical,
         extraction,
-        scale=scenario.scale if scenario.is_si else None,
+        units=scenario.user_units,
         warnings=tuple(scenario.warnings),
     )
 

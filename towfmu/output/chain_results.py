@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -20,14 +21,32 @@ from towfmu.outdir import save_figure
 from towfmu.output.results import motion_trend
 from towfmu.scenario import Scenario
 
-__all__ = ["format_chain_summary", "write_chain_plots"]
+__all__ = ["ChainSummary", "format_chain_summary", "summarize_chain", "write_chain_plots"]
 
-_TREND = {
-    "decays": "decays (the offsets' envelope shrinks: stable)",
-    "grows": "grows (the offsets' envelope widens: unstable)",
-    "steady": "steady (the offsets' envelope neither shrinks nor widens by 10%)",
-    "too short": "too short a run to tell",
-}
+
+@dataclass(frozen=True)
+class ChainSummary:
+    """Key numbers of a chain's run, in the run's own units (offsets in m and times in s for an SI
+    run, ship lengths and L/U otherwise; angles in degrees); the text is
+    :func:`towfmu.presentation.chain.chain_summary_text`."""
+
+    name: str
+    ship_names: tuple[str, ...]
+    algorithm: str
+    step_size: float
+    stop_time: float
+    t_end: float
+    completed: bool
+    message: str
+    final_y: tuple[float, ...]
+    peak_y: tuple[float, ...]
+    peak_delta_deg: float
+    rudder_limit_deg: float
+    rudder_saturated: bool
+    peak_gamma_deg: dict
+    trend: str
+    mode_period: float | None
+    si: bool
 
 
 def _peak(result: Any, name: str) -> float:
@@ -38,39 +57,42 @@ def _peak(result: Any, name: str) -> float:
     return float(np.max(np.abs(x))) if x.size else math.nan
 
 
-def format_chain_summary(result: Any, scenario: Scenario, mode_period: float | None = None) -> str:
-    """A few lines: the run, each ship's final and peak offset, the rudder, each line's peak angle,
-    the envelope of all offsets (decays / grows / steady; "too short" under 4 periods of
-    ``mode_period``, the least-damped mode's period in the run's time unit)."""
+def summarize_chain(result: Any, scenario: Scenario, mode_period: float | None = None) -> ChainSummary:
+    """The key numbers of a chain's run; ``mode_period``: the least-damped mode's period in the run's
+    time unit (the envelope is "too short" under 4 of them)."""
     n = scenario.n_ships
-    t_unit = " s" if scenario.is_si else ""
-    offset = "m" if scenario.is_si else "ship lengths"
     time = np.asarray(result.time, dtype=float)
-    t_end = float(getattr(result, "stop_time_reached", time[-1] if time.size else 0.0))
-    sim = scenario.simulation
-    lines = [
-        f"scenario     {scenario.name} (a chain of {n} ships: {', '.join(s.name for s in scenario.ships)})",
-        f"master       {getattr(result, 'algorithm', sim.master)}, step {sim.step_size:g}{t_unit}, "
-        f"to t = {sim.stop_time:g}{t_unit}",
-        f"run          completed to t = {t_end:g}{t_unit}"
-        if result.completed
-        else f"run          STOPPED EARLY at t = {t_end:g}{t_unit}: {result.message}",
-    ]
-    for k in range(1, n + 1):
-        y = np.asarray(result.signals[f"y{k}"], dtype=float)
-        final = float(abs(y[-1])) if y.size else math.nan
-        lines.append(f"{f'|y{k}|':<13}final {final:.4g}, peak {_peak(result, f'y{k}'):.4g} {offset}")
+    ys = [np.asarray(result.signals[f"y{k}"], dtype=float) for k in range(1, n + 1)]
     limit = math.degrees(scenario.controller.rudder_limit)
     delta = math.degrees(_peak(result, "delta"))
-    sat = f" (saturated at the {limit:.3g} deg limit)" if delta >= limit * (1 - 1e-9) else ""
-    lines.append(f"|delta|      peak {delta:.4g} deg{sat}")
-    for name in chain_towline_angle_names(n):
-        lines.append(f"{f'|{name}|':<13}peak {math.degrees(_peak(result, name)):.4g} deg")
-    ys = np.vstack([np.asarray(result.signals[f"y{k}"], dtype=float) for k in range(1, n + 1)])
     span = None if mode_period is None else 4.0 * mode_period
-    trend = motion_trend(time, ys, min_span=span) if time.size else "too short"
-    lines.append(f"envelope     {_TREND[trend]}")
-    return "\n".join(lines)
+    sim = scenario.simulation
+    return ChainSummary(
+        name=scenario.name,
+        ship_names=tuple(s.name for s in scenario.ships),
+        algorithm=str(getattr(result, "algorithm", sim.master)),
+        step_size=sim.step_size,
+        stop_time=sim.stop_time,
+        t_end=float(getattr(result, "stop_time_reached", time[-1] if time.size else 0.0)),
+        completed=bool(result.completed),
+        message=str(getattr(result, "message", "")),
+        final_y=tuple(float(abs(y[-1])) if y.size else math.nan for y in ys),
+        peak_y=tuple(_peak(result, f"y{k}") for k in range(1, n + 1)),
+        peak_delta_deg=delta,
+        rudder_limit_deg=limit,
+        rudder_saturated=bool(delta >= limit * (1.0 - 1e-9)),
+        peak_gamma_deg={g: math.degrees(_peak(result, g)) for g in chain_towline_angle_names(n)},
+        trend=motion_trend(time, np.vstack(ys), min_span=span) if time.size else "too short",
+        mode_period=mode_period,
+        si=scenario.is_si,
+    )
+
+
+def format_chain_summary(result: Any, scenario: Scenario, mode_period: float | None = None) -> str:
+    """:func:`summarize_chain` as text (:func:`towfmu.presentation.chain.chain_summary_text`)."""
+    from towfmu.presentation.chain import chain_summary_text
+
+    return chain_summary_text(summarize_chain(result, scenario, mode_period))
 
 
 def write_chain_plots(
