@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 from pathlib import Path
 
@@ -132,3 +133,30 @@ def test_si_resistance_errors() -> None:
     with pytest.raises(ScenarioError) as info:
         parse_scenario(data, "x/si3.json")
     assert info.value.field == "ships[0].resistance"
+
+
+def test_si_chain_is_its_nondimensional_twin() -> None:
+    """The same tandem tow in SI and nondimensional (on the leading ship's length) has the same model:
+    the chain's closed form agrees to round-off, and the verdict's rates are U/L times apart."""
+    import numpy as np
+
+    from towfmu.linear.chain_stability import chain_stability_report
+
+    si = parse_scenario(_si_chain(), "x/si3.json")
+    sc = si.scale
+    twin = parse_scenario(
+        {
+            "name": "twin",
+            "ships": [s.coefficients() | {"name": s.name} if k == 0 else
+                      {key: v for key, v in s.coefficients().items() if key not in ("Ydelta", "Ndelta") or v is not None}
+                      for k, s in enumerate(si.ships)],
+            "towlines": [dataclasses.asdict(t) for t in si.towlines],
+            "controller": {"time_constant": si.controller.time_constant, "rudder_limit": si.controller.rudder_limit},
+            "initial": si.initial,
+        }
+    )  # fmt: skip
+    a, b = chain_stability_report(si, "analytic"), chain_stability_report(twin, "analytic")
+    np.testing.assert_allclose(a.jacobian, b.jacobian, rtol=1e-12, atol=1e-15)
+    per_second = a.to_json_dict()["degree_of_stability_per_second"]
+    assert per_second == pytest.approx(b.analysis.degree_of_stability * sc.speed / sc.length, rel=1e-12)
+    assert "1/s" in a.format() and " N" in a.format() and "1/s" not in b.format()
