@@ -55,3 +55,13 @@ def test_pair_only_options_refuse_a_chain(tmp_path, capsys) -> None:
 def test_run_linearises_a_chain_either_way(fmu_dir, tmp_path, capsys, method: str) -> None:
     assert main(["chain3", "--stop-time", "0", "--linearize", method, "--out", str(tmp_path / method)]) == 0
     assert "coupled verdict: stable" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("command", ["export-pair", "limit-cycle"])
+def test_pair_only_commands_refuse_a_chain_naming_themselves(tmp_path, capsys, command: str) -> None:
+    from towfmu.cli.main import main as towfmu
+
+    out = tmp_path / ("x.fmu" if command == "export-pair" else "x")
+    assert towfmu([command, "chain3", "--out", str(out)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert err == f"error: ships: a chain of 3 ships: towfmu {command} supports a pair (2 ships) only for now"

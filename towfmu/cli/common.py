@@ -242,6 +242,9 @@ def _body(args: argparse.Namespace, body: Callable[[argparse.Namespace], int], p
     except KeyboardInterrupt:  # only before the handlers were installed
         return _interrupted(Interrupted(interrupts.pending() or 2, None))
     except FieldError as exc:
+        if getattr(exc, "unnamed", False):  # a chain given to a pair-only command: name the command
+            exc = type(exc)(exc.field, f"a chain of {exc.n_ships} ships: {parser.prog} supports a pair (2 ships) "
+                            "only for now")  # fmt: skip
         print_error(exc)
         return EXIT_BAD_INPUT
     except FmuMissingError as exc:

@@ -59,7 +59,7 @@ def _export(args: argparse.Namespace) -> int:
     exp = read_ssp_experiment(out)
     unit = " s" if scenario.is_si else ""  # the FMUs' time: seconds, or L/U for the thesis' form
     print(
-        f"wrote {out} ({len(data) / 1e6:.1f} MB): scenario {scenario.name}, 4 FMUs, parameter set "
+        f"wrote {out} ({len(data) / 1e6:.1f} MB): scenario {scenario.name}, {scenario.n_ships * 2} FMUs, parameter set "
         f"{PARAMETER_SET!r}, stop time {exp.get('stopTime', 0):g}{unit}, step size {exp.get('stepSize', 0):g}{unit}"
     )
     return EXIT_OK

@@ -200,21 +200,25 @@ class Scenario:
     @property
     def trailing(self) -> ShipData:
         """The pair's trailing ship, ``ships[1]``; a longer chain raises :class:`ChainNotSupported`."""
-        self.require_pair("this analysis (it reads the trailing ship)")
+        self.require_pair(None)
         return self.ships[1]
 
     @property
     def towline(self) -> Towline:
         """The pair's towline, ``towlines[0]``; a longer chain raises :class:`ChainNotSupported`."""
-        self.require_pair("this analysis (it reads the towline)")
+        self.require_pair(None)
         return self.towlines[0]
 
-    def require_pair(self, what: str) -> None:
-        """Raise :class:`ChainNotSupported` naming ``what`` (e.g. "towfmu margins") unless N = 2."""
+    def require_pair(self, what: str | None) -> None:
+        """Raise :class:`ChainNotSupported` naming ``what`` (e.g. "towfmu margins") unless N = 2; None:
+        "this analysis" (the command line names the command instead, :func:`towfmu.cli.common.run_command`)."""
         if len(self.ships) != 2:
-            raise ChainNotSupported(
-                "ships", f"a chain of {len(self.ships)} ships: {what} supports a pair (2 ships) only for now"
-            )
+            exc = ChainNotSupported(
+                "ships", f"a chain of {len(self.ships)} ships: {what or 'this analysis'} supports a pair (2 ships) "
+                "only for now"
+            )  # fmt: skip
+            exc.n_ships, exc.unnamed = len(self.ships), what is None
+            raise exc
 
     @property
     def notes(self) -> tuple[str, ...]:
