@@ -5,6 +5,7 @@
     python benchmarks/accuracy_per_cost.py --json results/accuracy_per_cost.json
     python benchmarks/region_speed.py --cosim-only --json results/region_speed.json
     python benchmarks/ecos_host_speed.py --json results/ecos_host_speed.json
+    python benchmarks/chain_speed.py --json results/chain_speed.json
     # optional, the region map before issue 14 (the code at tag layout-v1, same FMUs):
     #   git archive layout-v1 | tar -x -C /tmp/before && cp fmus/*.fmu /tmp/before/fmus/
     #   PYTHONPATH=/tmp/before python benchmarks/region_speed.py --cosim-only --json results/region_speed_before.json
@@ -109,6 +110,19 @@ def rows_of(data: Dict[str, Optional[dict]]) -> List[tuple]:
                 goal = "<= 8 s" if extraction == "step-map" and tag == "region_speed" else ""
                 rows.append((f"region --method cosim, 20 x 20, {extraction} ({label})", f"{fig['wall_time']:.2f} s",
                              goal, _ok(fig["wall_time"], 8.0) if goal else ""))  # fmt: skip
+    ch = data.get("chain_speed")
+    if ch:
+        run, ext = ch["run"], ch["extract"]
+        med, steps = run["median_s"], run["steps"]
+        rows += [
+            (f"chain: pair (4 FMUs), {run['master']}, {steps} steps", f"{med['pair']:.3f} s", "", ""),
+            (f"chain: 8 ships (16 FMUs), {run['master']}, {steps} steps", f"{med['chain8']:.3f} s", "", ""),
+            ("chain: 8-chain / pair, same steps, alternating, medians (CPU time)",
+             f"{run['ratio']:.2f} ({run.get('cpu_ratio', run['ratio']):.2f})", "<= 4.8", _ok(run["ratio"], 4.8)),
+            (f"chain: co-simulation extractor, {ext['ships']} ships ({ext['shape'][0]} x {ext['shape'][1]}), "
+             "FMUs loaded", f"{ext['total_s']:.2f} s (vs closed form {ext['relative_difference']:.1e})", "< 10 s",
+             _ok(ext["total_s"], 10.0)),
+        ]  # fmt: skip
     return rows
 
 
@@ -118,7 +132,7 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "benchmarks-data.md")
     args = parser.parse_args()
     names = ("cosim_speed", "engines", "accuracy_per_cost", "ecos_host_speed", "region_speed", "region_speed_before",
-             "region_before_after")  # fmt: skip
+             "region_before_after", "chain_speed")  # fmt: skip
     data = {n: _load(args.results, n) for n in names}
     rows = rows_of(data)
     loads = [f"{n}: {d['load_average']:.1f}" for n, d in data.items() if d and "load_average" in d]

@@ -4,6 +4,7 @@
    against the pair's (4 FMUs) for the same steps, measured side by side: one Execution of each
    stays loaded, the runs alternate (pair, chain, pair, ...) and the medians are compared; the
    target is chain / pair <= 4.8 (linear in N: 16 FMUs against 4, the middle hulls' two lines).
+   The process's CPU time is given too: on a shared machine it varies less than the wall time.
 2. The co-simulation extractor (towfmu.linear.extract.Linearizer, step map with Richardson
    extrapolation) for a 10-ship chain: the 40 x 40 Jacobian, loading the 20 FMUs included, against
    the target < 10 s, and its largest difference from the closed form (towfmu.linear.chain).
@@ -49,18 +50,22 @@ def run_times(steps: int, repeats: int, master: str) -> dict:
     pair, eight = load_scenario("unstable"), chain(8)
     h = 0.01
     times: dict[str, list[float]] = {"pair": [], "chain8": []}
+    cpu: dict[str, list[float]] = {"pair": [], "chain8": []}
     with Execution(towing_chain(pair)) as ex2, Execution(towing_chain(eight)) as ex8:
         for _ in range(repeats):
             for key, ex in (("pair", ex2), ("chain8", ex8)):
                 ex.initialize()
-                t0 = time.perf_counter()
+                t0, c0 = time.perf_counter(), time.process_time()
                 result = ex.run(steps * h, h, make_algorithm(master), 100)
                 times[key].append(time.perf_counter() - t0)
+                cpu[key].append(time.process_time() - c0)
                 assert result.completed, result.message
                 loop = result.extras.get("loop")
     med = {k: statistics.median(v) for k, v in times.items()}
+    med_cpu = {k: statistics.median(v) for k, v in cpu.items()}
     return {"steps": steps, "repeats": repeats, "master": master, "loop": loop, "median_s": med,
-            "all_s": times, "ratio": med["chain8"] / med["pair"]}  # fmt: skip
+            "all_s": times, "ratio": med["chain8"] / med["pair"], "median_cpu_s": med_cpu,
+            "cpu_ratio": med_cpu["chain8"] / med_cpu["pair"]}  # fmt: skip
 
 
 def extract_time(n: int) -> dict:
@@ -89,7 +94,8 @@ def main(argv: list[str] | None = None) -> int:
     print(f"pair (4 FMUs):      median {med['pair']:.3f} s ({med['pair'] / args.steps * 1e6:.0f} us/step)")
     print(f"8-chain (16 FMUs):  median {med['chain8']:.3f} s ({med['chain8'] / args.steps * 1e6:.0f} us/step)")
     verdict = "met" if run["ratio"] <= RATIO_TARGET else "missed"
-    print(f"8-chain / pair:     {run['ratio']:.2f} (target <= {RATIO_TARGET:g}: {verdict}; loop {run['loop']})")
+    print(f"8-chain / pair:     {run['ratio']:.2f} (target <= {RATIO_TARGET:g}: {verdict}; loop {run['loop']}); "
+          f"CPU time {run['cpu_ratio']:.2f}")  # fmt: skip
     ext = extract_time(args.ships)
     ok = "met" if ext["total_s"] < EXTRACT_TARGET_S else "missed"
     print(f"extractor, {args.ships} ships ({ext['shape'][0]} x {ext['shape'][1]}): {ext['total_s']:.2f} s "
@@ -97,7 +103,8 @@ def main(argv: list[str] | None = None) -> int:
           f"vs closed form {ext['relative_difference']:.1e} (relative)")  # fmt: skip
     if args.json is not None:
         args.json.parent.mkdir(parents=True, exist_ok=True)
-        args.json.write_text(json.dumps({"run": run, "extract": ext}, indent=2) + "\n")
+        data = {"run": run, "extract": ext, "load_average": os.getloadavg()[0]}
+        args.json.write_text(json.dumps(data, indent=2) + "\n")
     return 0
 
 

@@ -82,6 +82,22 @@ def figure14_table() -> str:
 
 
 @generator
+def chain3_verdict() -> str:
+    """The bundled chain of three (scenarios/chain3.json): the closed form's verdict and its least-damped mode."""
+    from towfmu.linear.chain_stability import chain_stability_report
+    from towfmu.scenario import load_scenario
+
+    r = chain_stability_report(load_scenario(SCENARIOS / "chain3.json"), "analytic")
+    m = r.analysis.critical_mode
+    return (
+        f"degree of stability {r.analysis.degree_of_stability:.4f} ({r.analysis.verdict}); the least-damped "
+        f"mode (period {m.period:.2f}) moves ship {m.dominant_ship} most "
+        f"({m.ship_share[m.dominant_ship - 1]:.0%}); classical criteria "
+        f"{'stable' if r.classical_stable else 'unstable'} for every towed ship"
+    )
+
+
+@generator
 def appendix_m_case() -> str:
     """Appendix M's case (T = 0.01, l = 1.8541, xp2 = 0.5, TC = 2): classical against coupled."""
     from towfmu.api import load_scenario
