@@ -65,3 +65,18 @@ def test_pair_only_commands_refuse_a_chain_naming_themselves(tmp_path, capsys, c
     assert towfmu([command, "chain3", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert err == f"error: ships: a chain of 3 ships: towfmu {command} supports a pair (2 ships) only for now"
+
+
+def test_api_on_a_chain(fmu_dir) -> None:
+    """towfmu.simulate (master and reference), linearize and stability_report take a chain."""
+    import towfmu
+
+    master = towfmu.simulate("chain3", fmu_dir=fmu_dir, stop_time=10)
+    reference = towfmu.simulate("chain3", engine="reference", stop_time=10)
+    assert tuple(master.signals) == chain_signal_names(3) and set(reference.signals) == set(master.signals)
+    assert max(np.max(np.abs(master.signals[n] - reference.signals[n])) for n in master.signals) < 1e-5
+    analytic = towfmu.linearize("chain3", method="analytic")
+    cosim = towfmu.linearize("chain3", fmu_dir=fmu_dir)
+    assert analytic.state_order == cosim.state_order == chain_state_order(3)
+    assert np.max(np.abs(analytic.jacobian - cosim.jacobian)) < 1e-8
+    assert "coupled verdict: stable" in towfmu.stability_report("chain3", "analytic").format()

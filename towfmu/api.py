@@ -215,7 +215,7 @@ def simulate(
     if engine == "reference":
         from towfmu.engines.reference import solve_reference
 
-        return solve_reference(sc)
+        return solve_reference(sc)  # a pair's PairOde, a chain's ChainOde
     if engine in ("libcosim", "ecos"):
         from towfmu.engines.common import run_engine
         from towfmu.ssp import scenario_ssp_bytes
@@ -258,6 +258,13 @@ def linearize(scenario: ScenarioLike, method: str = "cosim", *, fmu_dir: Optiona
     if method == "analytic":
         from towfmu.linear.eigen import eigen_analysis
         from towfmu.linear.extract import LinearModel
+
+        if sc.is_chain:  # the 4N x 4N closed form, in the chain's state order
+            from towfmu.linear.chain_stability import chain_analytic_jacobian
+            from towfmu.names import chain_state_order
+
+            A, order = chain_analytic_jacobian(sc), chain_state_order(sc.n_ships)
+            return LinearModel(A, eigen_analysis(A, order), "analytic", {}, 0.0, 0.0, 0.0, state_order=order)
         from towfmu.linear.stability import analytic_jacobian
 
         A = analytic_jacobian(sc)
@@ -277,6 +284,10 @@ def stability_report(scenario: ScenarioLike, method: str = "both", *, fmu_dir: O
     from towfmu.linear.stability import stability_report as _report
 
     sc = load_scenario(scenario, **overrides)
+    if sc.is_chain:  # a ChainStabilityReport; the margins are a pair's only for now (its text says so)
+        from towfmu.linear.chain_stability import chain_stability_report
+
+        return chain_stability_report(sc, method, fmu_dir=_path(fmu_dir))
     report = _report(sc, method, fmu_dir=_path(fmu_dir))
     if margins:
         from towfmu.nonlinear.margins import attach_margins

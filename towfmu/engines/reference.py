@@ -80,14 +80,25 @@ def solve_reference(
     method: str = "DOP853",
     gains: Optional[Sequence[float]] = None,
 ) -> SimulationResult:
-    """Integrate the pair monolithically; the result has the co-simulation's signal
-    names (y1, y2, psi1, psi2, v1, v2, r1, r2, delta, gamma). Stops at a towline past
+    """Integrate the pair (or a chain: :mod:`towfmu.engines.chain_reference`) monolithically; the
+    result has the co-simulation's signal names (y1, y2, psi1, psi2, v1, v2, r1, r2, delta, gamma;
+    a chain's :func:`towfmu.names.chain_signal_names`). Stops at a towline past
     90 degrees (completed False). Times and signals are those of the nondimensional model
     (the scenario's simulation times [s] are divided by L/U, 1 for the thesis' scenarios)."""
     sim = scenario.simulation
     if t_eval is None:
         n = int(round(sim.stop_time / sim.output_interval))
         t_eval = np.linspace(0.0, n * sim.output_interval / scenario.scale.time, n + 1)
+    if scenario.n_ships > 2:  # a chain: its monolithic ODE (towfmu.engines.chain_reference)
+        from towfmu.engines.chain_reference import ChainOde, chain_initial_state, solve_chain_reference
+
+        lines = scenario.towlines
+        k = gains if gains is not None else scenario.controller.resolved_gains(scenario.leading)
+        ode = ChainOde(scenario.ships, [t.tension for t in lines], [t.length for t in lines],
+                       [t.attachment_leading for t in lines], [t.attachment_trailing for t in lines], k,
+                       scenario.controller.rudder_limit)  # fmt: skip
+        return solve_chain_reference(ode, chain_initial_state(scenario.n_ships, scenario.initial), t_eval, rtol,
+                                     atol, method)  # fmt: skip
     ode = PairOde(scenario, gains)
 
     def past_limit(t, x):
