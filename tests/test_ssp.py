@@ -23,7 +23,7 @@ from towfmu.ssp import (
     write_scenario_packages,
     write_ssp,
 )
-from towfmu.system import towing_pair
+from towfmu.system import towing_chain, towing_pair
 
 ROOT = Path(__file__).resolve().parents[1]
 BUNDLED = sorted((ROOT / "scenarios").glob("*.json"))
@@ -32,7 +32,7 @@ BUNDLED = sorted((ROOT / "scenarios").glob("*.json"))
 @pytest.mark.parametrize("scenario_file", BUNDLED, ids=lambda p: p.stem)
 def test_round_trip_gives_an_equal_system(scenario_file, fmu_dir, tmp_path):
     scenario = load_scenario(scenario_file)
-    system = towing_pair(scenario)
+    system = towing_chain(scenario)
     path = write_ssp(
         system,
         tmp_path / "pair.ssp",
