@@ -17,6 +17,7 @@ from fmpy.fmi2 import FMU2Slave
 INPUTS = {  # constant inputs (and the controller's gains) that move every FMU
     "LeadingHull": {"tension": 0.005, "gamma": 0.05, "delta": 0.1},
     "TrailingHull": {"tension": 0.005, "gamma": 0.05},
+    "MiddleHull": {"tension": 0.005, "gamma": 0.05, "tension_astern": 0.003, "gamma_astern": -0.04},
     "Towline": {"y1": 0.01, "psi1": 0.02, "y2": -0.03, "psi2": 0.01},
     "Controller": {"k_psi": 1.5, "k_r": 4.0, "psi1": 0.02, "v1": 0.001, "r1": -0.003, "y1": 0.01},
 }
