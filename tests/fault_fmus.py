@@ -34,6 +34,7 @@ _NAN_LINES = {
     "Controller": "self.model.k_psi = self.model.k_v = self.model.k_r = self.model.k_y = float('nan')",
     "LeadingHull": "self.model.y = float('nan')",
     "TrailingHull": "self.model.y = float('nan')",
+    "MiddleHull": "self.model.y = float('nan')",
 }
 
 

@@ -25,6 +25,7 @@ NAN, INF = math.nan, math.inf
 ROLES = {
     "LeadingHull": dict(input="tension", param="Yv", output="y", domain=("max_substep", 0.0, "positive")),
     "TrailingHull": dict(input="gamma", param="Nr", output="psi", domain=("max_substep", -1.0, "positive")),
+    "MiddleHull": dict(input="gamma_astern", param="Yv", output="r", domain=("max_substep", 0.0, "positive")),
     "Towline": dict(input="y1", param="length", output="gamma", domain=("length", 0.0, "positive")),
     "Controller": dict(input="psi1", param="k_psi", output="delta", domain=("rudder_limit", -0.1, "negative")),
 }

@@ -232,7 +232,9 @@ def test_build_help_shows_examples_and_exit_codes(capsys):
 def test_build_bad_name_is_one_line(capsys):
     assert build_cli.main(["--out", "unused", "Tugboat"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert err == ["error: names: unknown FMU 'Tugboat'; known: TrailingHull, LeadingHull, Towline, Controller, MiddleHull"]
+    assert err == [
+        "error: names: unknown FMU 'Tugboat'; known: TrailingHull, LeadingHull, Towline, Controller, MiddleHull"
+    ]
 
 
 def test_build_into_a_given_folder_and_the_environment_folder(tmp_path, monkeypatch, capsys):

@@ -36,7 +36,7 @@ from towfmu.fmu.catalog import FMUS, FmuSpec
 from towfmu.fmu.loader import compile_loader
 
 KINDS = ("raise", "fatal", "nan", "hang")
-DEFAULT_OUTPUT = {"LeadingHull": "y", "TrailingHull": "y", "Towline": "gamma", "Controller": "delta"}
+DEFAULT_OUTPUT = {"LeadingHull": "y", "TrailingHull": "y", "MiddleHull": "y", "Towline": "gamma", "Controller": "delta"}
 
 _INJECTION = """
 
