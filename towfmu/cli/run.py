@@ -83,7 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = CommandParser(
         prog=PROG,
         description=(
-            "Co-simulate two ships in close-proximity towing as four FMUs (the scenario's ships), "
+            "Co-simulate two ships in close-proximity towing as four FMUs (the scenario's ships), or a tandem tow "
+            "of N ships as 2N FMUs, "
             "then write DIR/timeseries.csv (row by row as the run goes), the thesis' plots (PNG) and "
             "DIR/scenario.json, and print a summary. A run that stops (exit 1) or is interrupted "
             "(130, 143) keeps every result up to the time it reached."
@@ -96,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "scenario", metavar="SCENARIO",
         help="scenario JSON file (e.g. scenarios/stable.json), the name of a bundled scenario "
-        f"({', '.join(bundled_scenarios())}), or an SSP package of the towing pair (e.g. fmus/unstable.ssp, "
+        f"({', '.join(bundled_scenarios())}), or an SSP package of the towing pair or a chain (e.g. fmus/unstable.ssp, "
         "written by towfmu build or towfmu export-ssp), which then runs its own system description and FMUs",
     )  # fmt: skip
     p.add_argument(
