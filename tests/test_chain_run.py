@@ -57,11 +57,11 @@ def test_run_linearises_a_chain_either_way(fmu_dir, tmp_path, capsys, method: st
     assert "coupled verdict: stable" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("command", ["export-pair", "limit-cycle"])
+@pytest.mark.parametrize("command", ["limit-cycle"])
 def test_pair_only_commands_refuse_a_chain_naming_themselves(tmp_path, capsys, command: str) -> None:
     from towfmu.cli.main import main as towfmu
 
-    out = tmp_path / ("x.fmu" if command == "export-pair" else "x")
+    out = tmp_path / "x"
     assert towfmu([command, "chain3", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert err == f"error: ships: a chain of 3 ships: towfmu {command} supports a pair (2 ships) only for now"

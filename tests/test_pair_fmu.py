@@ -527,3 +527,28 @@ def test_libcosim_runs_the_whole_tow_fmu(pairs):
     (y1,) = observer.last_real_values(slave_index=index, variable_references=[vr])
     ours = fmpy.simulate_fmu(str(pairs[0.01]), stop_time=1.0, step_size=STEP, output=["y1"])
     assert y1 == ours["y1"][-1] and y1 != 0.0
+
+
+def test_export_tow_packs_a_chain_that_fmpy_runs_as_towfmus_jacobi_bit_for_bit(fmu_dir, tmp_path):
+    """``towfmu export-tow chain3``: the six FMUs of a three-ship chain (LeadingHull, MiddleHull,
+    TrailingHull, two Towlines, the Controller) in one; fmpy on it gives the master's
+    Jacobi(initial_propagation=True) samples bit for bit, every chain signal exposed."""
+    import fmpy
+
+    from towfmu.system import towing_chain
+
+    out = tmp_path / "chain3_tow.fmu"
+    cmd = [sys.executable, "-m", "towfmu", "export-tow", "chain3", "--out", str(out), "--fmu-dir", str(fmu_dir)]
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=180)
+    assert done.returncode == 0, done.stderr
+    assert "6 FMUs in one" in done.stdout and "gamma1, gamma2" in done.stdout
+    scenario = load_scenario("chain3")
+    system = towing_chain(scenario)
+    names = list(pair_outputs(system))
+    assert {"y3", "psi3", "gamma2", "towline2.sin_gamma"} <= set(names)
+    stop = 5.0
+    result = fmpy.simulate_fmu(str(out), stop_time=stop, step_size=STEP, output_interval=STEP, output=names)
+    ours = simulate(system, stop, STEP, Jacobi(initial_propagation=True), 1, fmu_dir=fmu_dir)
+    for name in system.signals:
+        np.testing.assert_array_equal(result[name], ours.signals[name], err_msg=name)
+    assert np.max(np.abs(result["y3"])) > 1e-4  # the chain moved

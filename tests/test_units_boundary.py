@@ -589,8 +589,8 @@ COMMANDS: dict[str, Command] = {
         lambda v, s, o: ["export-ssp", str(s), "--out", str(o / "tow.ssp")],
         compare=lambda outs: compare_ssp({v: o / "tow.ssp" for v, o in outs.items()}),
     ),
-    "export-pair": Command(
-        lambda v, s, o: ["export-pair", str(s), "--out", str(o / "tow_pair.fmu")],
+    "export-tow": Command(
+        lambda v, s, o: ["export-tow", str(s), "--out", str(o / "tow_pair.fmu")],
         compare=lambda outs: compare_pair_fmus({v: o / "tow_pair.fmu" for v, o in outs.items()}),
     ),
 }
@@ -674,7 +674,10 @@ def test_every_command_is_in_the_table() -> None:
     from towfmu.cli.main import COMMANDS as CLI
 
     pending: set[str] = set()
-    assert set(CLI) == {c.split(":")[0] for c in COMMANDS} | set(NOT_ABOUT_A_TOW) | pending
+    seen: set[str] = set()
+    aliases = {name for name, (module, _) in CLI.items() if module in seen or seen.add(module)}  # same module
+    assert aliases == {"export-pair"}
+    assert set(CLI) - aliases == {c.split(":")[0] for c in COMMANDS} | set(NOT_ABOUT_A_TOW) | pending
     assert not pending, f"commands not yet compared across units: {sorted(pending)}"
 
 

@@ -89,16 +89,13 @@ def build(args: argparse.Namespace) -> int:
 
 def _write_pairs(fmu_dir: Path) -> list:
     """Write <fmu_dir>/<scenario>_pair.fmu for the bundled scenarios (towfmu's container; a C compiler needed)."""
-    from towfmu.scenario import load_scenario
     from towfmu.scenario.bundled import bundled_scenarios
     from towfmu.ssp.pair_fmu import write_scenario_pair_fmus
 
     if any(not (fmu_dir / f"{name}.fmu").exists() for name in FMUS):
         return []
     try:
-        # The whole-tow FMU of a scenario is built from towing_pair for now: a chain's is left to
-        # the export-pair rename (its container holds any system); chains skipped here.
-        files = [p for p in bundled_scenarios().values() if load_scenario(p).n_ships == 2]
+        files = list(bundled_scenarios().values())  # pairs and chains: the container holds any system
         pairs = write_scenario_pair_fmus(files, fmu_dir, fmu_dir)
     except TowfmuError as exc:
         print(f"warning: no pair FMUs written: {exc}", file=sys.stderr)

@@ -25,7 +25,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "rudder": ("rudder", "rudder coefficients from a turning test (thesis Appendix F)"),
     "ship": ("ship", "a ship's prime coefficients from its main particulars (Clarke et al. 1983)"),
     "export-ssp": ("export_ssp", "write a scenario as an SSP 1.0 package for other FMI/SSP tools"),
-    "export-pair": ("export_pair", "write a scenario as one FMU (the four FMUs in an FMU container)"),
+    "export-tow": ("export_pair", "write a scenario, a pair or a chain, as one FMU (its FMUs in one container)"),
+    "export-pair": ("export_pair", "the same as export-tow (its name from when every tow was a pair)"),
 }
 
 

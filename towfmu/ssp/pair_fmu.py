@@ -438,17 +438,22 @@ def write_pair_fmu(
     return out
 
 
+def tow_fmu_suffix(n_ships: int) -> str:
+    """The file name ending of a scenario's whole-tow FMU: ``_pair.fmu`` for a pair, ``_tow.fmu`` for a chain."""
+    return "_pair.fmu" if n_ships == 2 else "_tow.fmu"
+
+
 def write_scenario_pair_fmus(scenarios: List[Path], fmu_dir: Path, out_dir: Path) -> List[tuple]:
-    """<out_dir>/<scenario>_pair.fmu for each scenario file, unless it is newer than
-    the scenario, the FMUs inside, the container runtime and this module; [(path, written)]."""
+    """<out_dir>/<scenario>_pair.fmu (a chain: _tow.fmu) for each scenario file, unless it is newer
+    than the scenario, the FMUs inside, the container runtime and this module; [(path, written)]."""
     from towfmu.scenario import load_scenario
-    from towfmu.system import towing_pair
+    from towfmu.system import towing_chain
 
     results = []
     for path in scenarios:
         scenario = load_scenario(path)
-        system = towing_pair(scenario)
-        out = Path(out_dir) / f"{scenario.name}_pair.fmu"
+        system = towing_chain(scenario)  # the pair's four-FMU system for N = 2
+        out = Path(out_dir) / f"{scenario.name}{tow_fmu_suffix(scenario.n_ships)}"
         inputs = [
             Path(path),
             Path(__file__),
