@@ -173,11 +173,30 @@ def test_bad_input_is_one_line_and_exit_2(args, field):
     assert len(lines) == 1 and lines[0].startswith("error: ") and field in lines[0]
 
 
+def _registry_has_chains() -> bool:
+    import towfmu.studies.parameters as registry
+
+    return hasattr(registry, "scenario_parameters")
+
+
 def _chain3():
     try:
-        return load_scenario("chain3")
+        sc = load_scenario("chain3")
     except ScenarioError:
         pytest.skip("no bundled chain scenario (chains, issue 20, not merged yet)")
+    if not _registry_has_chains():
+        pytest.skip("the study-parameter registry has no chains yet (issue 20's studies)")
+    return sc
+
+
+def test_a_chain_before_the_registry_has_chains_is_refused_in_one_line():
+    if _registry_has_chains():
+        pytest.skip("the registry has chains: the explorer shows them")
+    r = subprocess.run([sys.executable, "-m", "towfmu", "explore", "chain3", "--no-browser"], capture_output=True,
+                       text=True, timeout=60)  # fmt: skip
+    lines = r.stderr.strip().splitlines()
+    assert r.returncode == 2 and len(lines) == 1, r.stderr
+    assert lines[0].startswith("error: ships: a chain of 3 ships: towfmu explore supports a pair"), lines
 
 
 def test_a_chain_has_each_line_as_controls_and_its_values_go_to_the_source():

@@ -87,3 +87,22 @@ def chain_towline_angle_names(n_ships: int) -> tuple[str, ...]:
     if int(n_ships) != n_ships or n_ships < 2:
         raise ValueError(f"a chain has at least 2 ships, not {n_ships!r}")
     return ("gamma",) if n_ships == 2 else tuple(f"gamma{j}" for j in range(1, int(n_ships)))
+
+
+# --- A chain's names as a user gives and reads them (the scenario's ``initial``, the CSV) ---------
+
+__all__ += ["chain_signal_names", "chain_state_names"]
+
+
+def chain_state_names(n_ships: int) -> tuple[str, ...]:
+    """The 4N hull states as a user gives and reads them: y1 .. yN, psi1 .., v1 .., r1 .. (1 leads);
+    for n_ships = 2 exactly :data:`STATE_NAMES`."""
+    if int(n_ships) != n_ships or n_ships < 2:
+        raise ValueError(f"a chain has at least 2 ships, not {n_ships!r}")
+    return tuple(f"{s}{k}" for s in ("y", "psi", "v", "r") for k in range(1, int(n_ships) + 1))
+
+
+def chain_signal_names(n_ships: int) -> tuple[str, ...]:
+    """Everything a chain's run records: the states, ``delta`` and the towline angles
+    (:func:`chain_towline_angle_names`); for n_ships = 2 exactly :data:`SIGNAL_NAMES`."""
+    return (*chain_state_names(n_ships), "delta", *chain_towline_angle_names(n_ships))

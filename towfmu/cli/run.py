@@ -83,7 +83,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = CommandParser(
         prog=PROG,
         description=(
-            "Co-simulate two ships in close-proximity towing as four FMUs (the scenario's ships), "
+            "Co-simulate two ships in close-proximity towing as four FMUs (the scenario's ships), or a tandem tow "
+            "of N ships as 2N FMUs, "
             "then write DIR/timeseries.csv (row by row as the run goes), the thesis' plots (PNG) and "
             "DIR/scenario.json, and print a summary. A run that stops (exit 1) or is interrupted "
             "(130, 143) keeps every result up to the time it reached."
@@ -96,7 +97,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument(
         "scenario", metavar="SCENARIO",
         help="scenario JSON file (e.g. scenarios/stable.json), the name of a bundled scenario "
-        f"({', '.join(bundled_scenarios())}), or an SSP package of the towing pair (e.g. fmus/unstable.ssp, "
+        f"({', '.join(bundled_scenarios())}), or an SSP package of the towing pair or a chain (e.g. fmus/unstable.ssp, "
         "written by towfmu build or towfmu export-ssp), which then runs its own system description and FMUs",
     )  # fmt: skip
     p.add_argument(
@@ -191,7 +192,7 @@ def _scenario_from_ssp(path: Path, args: argparse.Namespace) -> dict:
     system (its SSD: components, connections, parameters) is kept in args.system
     and is what runs."""
     from towfmu.ssp import SspError, read_ssp, read_ssp_experiment
-    from towfmu.system import pair_scenario_source
+    from towfmu.system import scenario_source
 
     if not path.exists():
         raise ScenarioError(str(path), "no such file")
@@ -200,9 +201,9 @@ def _scenario_from_ssp(path: Path, args: argparse.Namespace) -> dict:
         experiment = read_ssp_experiment(path)
         step = float(experiment.get("stepSize", 0.01))
         stop = float(experiment.get("stopTime", 200.0)) - float(experiment.get("startTime", 0.0))
-        source = pair_scenario_source(system, stop, step)
+        source = scenario_source(system, stop, step)
     except (SspError, ValueError, KeyError) as exc:
-        raise ScenarioError(str(path), f"not an SSP package of the towing pair: {exc}") from None
+        raise ScenarioError(str(path), f"not an SSP package of the towing pair or a chain: {exc}") from None
     every = max(1, round(0.1 / step))  # record about every 0.1 time units
     source["simulation"]["output_interval"] = every * step
     source["description"] = f"SSP package {path.name}"
@@ -228,10 +229,15 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
     from towfmu.linear.stability import stability_report, write_linear_json
 
     try:
-        report = stability_report(scenario, args.linearize, **_system_options(args))
-        from towfmu.nonlinear.margins import attach_margins
+        if scenario.is_chain:  # the chain's verdict; margins and sensitivities: a pair's only for now
+            from towfmu.linear.chain_stability import chain_stability_report
 
-        attach_margins(report, scenario)
+            report = chain_stability_report(scenario, args.linearize, **_system_options(args))
+        else:
+            report = stability_report(scenario, args.linearize, **_system_options(args))
+            from towfmu.nonlinear.margins import attach_margins
+
+            attach_margins(report, scenario)
     except FmuMissingError as exc:
         hint = "" if "build" in str(exc) else f" (run {build_command()} to build the FMUs)"
         print_error(f"{exc}{hint}")
@@ -241,7 +247,7 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
             raise
         print_error(f"linearisation failed: {exc} (nothing simulated; wrote {out_dir / 'scenario.json'})")
         return EXIT_STOPPED
-    args.clarke = _clarke_probability(scenario)
+    args.clarke = None if scenario.is_chain else _clarke_probability(scenario)
     extra = {"clarke_scatter": args.clarke.to_json_dict()} if args.clarke is not None else None
     _write(lambda: write_linear_json(report, out_dir / "linear.json", extra), out_dir)
     print(report.format())
@@ -280,6 +286,17 @@ def _mode_period(scenario: Scenario, args: argparse.Namespace) -> float | None:
     period = None
     if report is not None and report.margins is not None:
         period = report.margins.mode.period
+    elif scenario.is_chain:
+        try:
+            if report is not None:
+                period = report.analysis.critical_mode.period
+            else:
+                from towfmu.linear.chain_eigen import chain_eigen_analysis
+                from towfmu.linear.chain_stability import chain_analytic_jacobian
+
+                period = chain_eigen_analysis(chain_analytic_jacobian(scenario)).critical_mode.period
+        except (TowfmuError, ValueError):
+            return None
     else:
         try:
             from towfmu.linear.stability import analytic_jacobian
@@ -335,6 +352,8 @@ def _run(args: argparse.Namespace) -> int:
     interrupts.check("reading the scenario")
     # 1. Validate everything before anything runs.
     scenario = load_with_overrides(args.scenario, args)
+    if args.report:
+        scenario.require_pair("towfmu run --report")
     if args.fmu_dir is not None and not args.fmu_dir.is_dir():
         raise ScenarioError("--fmu-dir", f"no such directory: {args.fmu_dir}")
     try:
@@ -369,7 +388,10 @@ def _run(args: argparse.Namespace) -> int:
 
     sim = scenario.simulation
     csv_path = out_dir / "timeseries.csv"
-    stream = CsvStream(csv_path, every=sim.output_every, si=scenario.is_si)  # opened at the first row
+    from towfmu.names import chain_signal_names
+
+    names = chain_signal_names(scenario.n_ships)  # the pair's SIGNAL_NAMES for N = 2
+    stream = CsvStream(csv_path, every=sim.output_every, si=scenario.is_si, names=names)  # opened at the first row
     try:
         with ProgressBar(sim.stop_time, enabled=not args.quiet, desc=scenario.name) as bar:
             result = simulate(
@@ -386,7 +408,7 @@ def _run(args: argparse.Namespace) -> int:
     if stream.rows_written == 0 and len(result.time):  # a master that does not call observers
         from towfmu.output.results import write_timeseries_csv
 
-        _write(lambda: write_timeseries_csv(result, csv_path, si=scenario.is_si), out_dir)
+        _write(lambda: write_timeseries_csv(result, csv_path, si=scenario.is_si, names=names), out_dir)
     interrupted = getattr(result, "interrupted", None)
     if interrupted is not None:
         interrupts.acknowledge()  # acknowledged: the partial results are written next
@@ -395,6 +417,8 @@ def _run(args: argparse.Namespace) -> int:
     from towfmu.output.results import format_summary, summarize, write_plots
 
     written = [scenario_json, *[p for p in [out_dir / "linear.json"] if not args.no_linearize and p.exists()], csv_path]
+    if scenario.is_chain:
+        return _chain_end(scenario, args, out_dir, result, written, interrupted)
     if not args.no_plots:
         between = None if interrupted is not None else (lambda: interrupts.check("plotting", result.stop_time_reached))
         names = (scenario.leading.name, scenario.trailing.name)
@@ -411,6 +435,28 @@ def _run(args: argparse.Namespace) -> int:
         if path is None:
             return EXIT_STOPPED
         written.append(path)
+    if not args.quiet:
+        print(f"wrote        {', '.join(str(p) for p in written)}")
+    if interrupted is not None:
+        raise Interrupted(interrupted, result.stop_time_reached, f"the run; results up to then in {out_dir}")
+    if not result.completed:
+        print(
+            f"stopped early at t = {result.stop_time_reached:g}: {result.message}; results up to then in {out_dir}",
+            file=sys.stderr,
+        )
+        return EXIT_STOPPED
+    return EXIT_OK
+
+
+def _chain_end(scenario: Scenario, args: argparse.Namespace, out_dir: Path, result: Any, written: list,
+               interrupted: Any) -> int:  # fmt: skip
+    """Plots, summary and exit status of a chain's run (the pair's in :func:`_run`)."""
+    from towfmu.output.chain_results import format_chain_summary, write_chain_plots
+
+    if not args.no_plots:
+        between = None if interrupted is not None else (lambda: interrupts.check("plotting", result.stop_time_reached))
+        written += _write(lambda: write_chain_plots(result, out_dir, scenario, between=between), out_dir)
+    print(format_chain_summary(result, scenario, mode_period=_mode_period(scenario, args)))
     if not args.quiet:
         print(f"wrote        {', '.join(str(p) for p in written)}")
     if interrupted is not None:

@@ -1,0 +1,126 @@
+"""A chain's stability verdict (issue 20): the 4N x 4N Jacobian from the co-simulation and/or the
+chain's closed form (:mod:`towfmu.linear.chain`), the eigen-analysis with the ship that moves most
+in each mode (:mod:`towfmu.linear.chain_eigen`), the classical criteria of each towed ship
+(:mod:`towfmu.linear.chain_criteria`), and DIR/linear.json.
+
+The pair's :mod:`towfmu.linear.stability` stays what ``towfmu run`` uses for N = 2;
+:func:`scenario_stability_report` picks one or the other. Margins and sensitivities are the pair's
+only for now (the chain's studies generalise them): the text says so.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Optional
+
+import numpy as np
+
+from towfmu.linear.chain import chain_matrix
+from towfmu.linear.chain_criteria import TowedShipCriteria, chain_classical_criteria
+from towfmu.linear.chain_eigen import ChainEigenAnalysis, chain_eigen_analysis
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
+from towfmu.presentation.chain import PAIR_ONLY  # noqa: F401 - what a chain's run does not analyse yet
+from towfmu.scenario import Scenario
+
+__all__ = ["ChainStabilityReport", "chain_analytic_jacobian", "chain_stability_report", "scenario_stability_report"]
+
+
+def _line_arrays(scenario: Scenario) -> tuple[list[float], list[float], list[float], list[float]]:
+    lines = scenario.towlines
+    return (
+        [t.tension for t in lines],
+        [t.length for t in lines],
+        [t.attachment_leading for t in lines],
+        [t.attachment_trailing for t in lines],
+    )
+
+
+def chain_analytic_jacobian(scenario: Scenario, gains=None) -> np.ndarray:
+    """The closed-form 4N x 4N (chain state order) at the scenario's parameters and gains."""
+    k = np.asarray(gains if gains is not None else scenario.controller.resolved_gains(scenario.leading), dtype=float)
+    return chain_matrix(scenario.ships, *_line_arrays(scenario), k)
+
+
+@dataclass
+class ChainStabilityReport:
+    """jacobian: the one the verdict uses (the co-simulation's when extracted); analytic_jacobian:
+    the closed form's (None for 'cosim' alone); classical: the criteria of ships 2 .. N."""
+
+    scenario: str
+    method: str
+    jacobian: np.ndarray
+    analysis: ChainEigenAnalysis
+    analytic_jacobian: Optional[np.ndarray]
+    max_abs_difference: Optional[float]
+    classical: list[TowedShipCriteria]
+    extraction: Optional[object] = None  # towfmu.linear.extract.LinearModel
+    units: Units = NONDIMENSIONAL_UNITS  # the scenario's (SI or nondimensional), for the text and JSON
+    warnings: tuple = ()
+    margins: None = None  # the pair's margins: not for a chain yet (PAIR_ONLY)
+    sensitivities: None = None
+
+    @property
+    def n_ships(self) -> int:
+        return self.analysis.n_ships
+
+    @property
+    def classical_stable(self) -> bool:
+        return all(bool(c.stable) for c in self.classical)
+
+    def to_json_dict(self) -> dict:
+        """``linear.json`` (:func:`towfmu.presentation.chain.chain_stability_json`)."""
+        from towfmu.presentation.chain import chain_stability_json
+
+        return chain_stability_json(self, self.units)
+
+    def format(self) -> str:
+        """The lines ``towfmu run`` prints (:func:`towfmu.presentation.chain.chain_stability_text`)."""
+        from towfmu.presentation.chain import chain_stability_text
+
+        return chain_stability_text(self, self.units)
+
+
+def chain_stability_report(
+    scenario: Scenario, method: str = "both", fmu_dir: Optional[Path] = None, system=None
+) -> ChainStabilityReport:
+    """Linearise a chain by `method` ("cosim", "analytic" or "both") and judge it; the co-simulation
+    is `system` (default :func:`towfmu.system.towing_chain`)."""
+    from towfmu.linear.stability import LINEARIZE_CHOICES
+
+    if method not in LINEARIZE_CHOICES:
+        raise ValueError(f"--linearize must be one of {', '.join(LINEARIZE_CHOICES)}, not {method!r}")
+    A = chain_analytic_jacobian(scenario) if method in ("analytic", "both") else None
+    extraction = None
+    if method in ("cosim", "both"):
+        from towfmu.linear.extract import Linearizer
+        from towfmu.system import towing_chain
+
+        with Linearizer(system or towing_chain(scenario), fmu_dir) as lin:
+            extraction = lin.linearize()
+        J = extraction.jacobian
+    else:
+        J = A
+    diff = float(np.max(np.abs(J - A))) if method == "both" else None
+    classical = chain_classical_criteria(scenario.ships, *_line_arrays(scenario))
+    return ChainStabilityReport(
+        scenario.name,
+        {"cosim": "cosim", "analytic": "analytic", "both": "cosim+analytic"}[method],
+        J,
+        chain_eigen_analysis(J),
+        A if method != "cosim" else None,
+        diff,
+        classical,
+        extraction,
+        units=scenario.user_units,
+        warnings=tuple(scenario.warnings),
+    )
+
+
+def scenario_stability_report(scenario: Scenario, method: str = "both", fmu_dir: Optional[Path] = None, system=None):
+    """The pair's :func:`towfmu.linear.stability.stability_report` for N = 2, a chain's report beyond."""
+    if scenario.n_ships == 2:
+        from towfmu.linear.stability import stability_report
+
+        return stability_report(scenario, method, fmu_dir, system)
+    return chain_stability_report(scenario, method, fmu_dir, system)
