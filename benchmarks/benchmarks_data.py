@@ -6,10 +6,11 @@
     python benchmarks/region_speed.py --cosim-only --json results/region_speed.json
     python benchmarks/ecos_host_speed.py --json results/ecos_host_speed.json
     python benchmarks/chain_speed.py --json results/chain_speed.json
+    python benchmarks/chain_closed_form.py --json results/chain_closed_form.json
     # optional, the region map before issue 14 (the code at tag layout-v1, same FMUs):
     #   git archive layout-v1 | tar -x -C /tmp/before && cp fmus/*.fmu /tmp/before/fmus/
     #   PYTHONPATH=/tmp/before python benchmarks/region_speed.py --cosim-only --json results/region_speed_before.json
-    python benchmarks/benchmarks_data.py [--results results] [--out docs/benchmarks-data.md]
+    python benchmarks/benchmarks_data.py [--results results] [--out docs/benchmarks-data.md] [--previous docs/benchmarks-data.json]
 
 Nothing in the table is typed by hand: every figure is read from those files; a missing file
 leaves its rows out. The JSON beside the Markdown holds every figure, for the docs' table.
@@ -123,6 +124,12 @@ def rows_of(data: Dict[str, Optional[dict]]) -> List[tuple]:
              "FMUs loaded", f"{ext['total_s']:.2f} s (vs closed form {ext['relative_difference']:.1e})", "< 10 s",
              _ok(ext["total_s"], 10.0)),
         ]  # fmt: skip
+    cf = data.get("chain_closed_form")
+    if cf:
+        nx, ny = cf["grid"]
+        rows.append((f"chain: closed-form degree of stability, {cf['ships']} ships, {nx} x {ny} grid "
+                     f"({4 * cf['ships']} x {4 * cf['ships']} matrices), median", f"{cf['median_s']['total'] * 1e3:.0f} ms",
+                     "< 1 s", _ok(cf["median_s"]["total"], cf["target_s"])))  # fmt: skip
     return rows
 
 
@@ -130,10 +137,20 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--results", type=Path, default=ROOT / "results")
     parser.add_argument("--out", type=Path, default=ROOT / "docs" / "benchmarks-data.md")
+    parser.add_argument(
+        "--previous",
+        type=Path,
+        default=None,
+        help="a benchmarks-data.json written before: its figures stand for the benchmarks "
+        "with no results file this time (default: none; a missing file leaves its rows out)",
+    )
     args = parser.parse_args()
     names = ("cosim_speed", "engines", "accuracy_per_cost", "ecos_host_speed", "region_speed", "region_speed_before",
-             "region_before_after", "chain_speed")  # fmt: skip
+             "region_before_after", "chain_speed", "chain_closed_form")  # fmt: skip
     data = {n: _load(args.results, n) for n in names}
+    if args.previous is not None and args.previous.exists():  # benchmarks not rerun keep their last figures
+        kept = json.loads(args.previous.read_text())
+        data = {n: d if d is not None else kept.get(n) for n, d in data.items()}
     rows = rows_of(data)
     loads = [f"{n}: {d['load_average']:.1f}" for n, d in data.items() if d and "load_average" in d]
     lines = [
