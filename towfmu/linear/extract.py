@@ -39,7 +39,7 @@ import time as _time
 from collections import OrderedDict
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Mapping, Optional
+from typing import TYPE_CHECKING, Dict, List, Mapping, Optional, Tuple
 
 import numpy as np
 from scipy.linalg import logm, matrix_balance
@@ -51,8 +51,14 @@ from towfmu.master import Execution
 from towfmu.master.algorithms import make_algorithm
 from towfmu.master.hotloop import algorithm_key, compile_program, unavailable_reason
 from towfmu.names import STATE_ORDER
-from towfmu.physics.units import RATE_UNITS, STATE_UNITS, Scale
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, RATE_UNITS, STATE_UNITS, Scale, Units
+from towfmu.presentation.result_view import ResultView
 from towfmu.system import SystemDescription, towing_pair
+
+if TYPE_CHECKING:
+    import control
+    import pandas
+    from matplotlib.figure import Figure
 
 #: state name -> (instance, output variable, start parameter)
 _STATE_VARS = {
@@ -114,12 +120,32 @@ class StepMap:
     continuous_eigenvalues: np.ndarray
 
 
-@dataclass
-class LinearModel:
-    """jacobian: (8, 8) continuous-time Jacobian in state_order [per nondimensional time];
-    analysis: its eigen-analysis; error_estimate: estimated absolute error of the
-    entries (Frobenius); perturbation_disagreement: relative Frobenius difference of
-    the Jacobians from two perturbation sizes; warnings: failed accuracy checks."""
+@dataclass(eq=False, repr=False)
+class LinearModel(ResultView):
+    """The linearised towing pair about straight-line towing: dx/dt = A x + B u, y = C x + D u.
+
+    Attributes
+    ----------
+    jacobian : ndarray, shape (8, 8)
+        The continuous-time Jacobian A [per L/U, the model's units] in ``state_order``
+        (:data:`towfmu.names.STATE_ORDER`, the thesis' order): with the autopilot's loop closed
+        (``loop == "closed"``), or with the rudder as the input (``loop == "open"``: gains zero).
+    analysis : EigenAnalysis
+        Its eigenvalues (sorted by real part), modes and verdict.
+    input_matrix : ndarray, shape (8, m)
+        B: dx/dt per unit input, one column per ``input_names`` (the rudder angle delta [rad] for
+        ``loop="open"``; no column, m = 0, for the closed loop).
+    loop : {"closed", "open"}
+        Whether the autopilot's feedback delta = -(k_psi psi1 + k_v v1 + k_r r1 + k_y y1) is in A.
+    error_estimate : float
+        Estimated absolute error of the entries (Frobenius; 0 for the closed form).
+    perturbation_disagreement : float
+        Relative Frobenius difference of the Jacobians from two perturbation sizes.
+    warnings : list of str
+        Failed accuracy checks.
+    user_units : Units
+        The scenario's units, in which :meth:`to_json_dict` adds the eigenvalues per second.
+    """
 
     jacobian: np.ndarray
     analysis: EigenAnalysis
@@ -131,19 +157,122 @@ class LinearModel:
     warnings: List[str] = field(default_factory=list)
     step_map: Optional[StepMap] = None
     wall_time: float = 0.0
-    state_order: tuple = STATE_ORDER
+    state_order: Tuple[str, ...] = STATE_ORDER
+    input_matrix: Optional[np.ndarray] = None
+    input_names: Tuple[str, ...] = ()
+    loop: str = "closed"
+    user_units: Units = NONDIMENSIONAL_UNITS
 
     @property
     def eigenvalues(self) -> np.ndarray:
+        """The eigenvalues of A (n,) complex [per L/U], largest real part first."""
         return self.analysis.eigenvalues
 
     @property
     def degree_of_stability(self) -> float:
+        """The largest real part of the eigenvalues [per L/U]; > 0 unstable."""
         return self.analysis.degree_of_stability
 
     @property
     def stable(self) -> bool:
+        """Whether the degree of stability is below minus the tolerance."""
         return self.analysis.stable
+
+    @property
+    def A(self) -> np.ndarray:
+        """The state matrix (n, n): :attr:`jacobian`."""
+        return self.jacobian
+
+    @property
+    def B(self) -> np.ndarray:
+        """The input matrix (n, m): :attr:`input_matrix` (m = 0 columns for the closed loop)."""
+        n = self.jacobian.shape[0]
+        return np.zeros((n, 0)) if self.input_matrix is None else self.input_matrix.reshape(n, -1)
+
+    @property
+    def C(self) -> np.ndarray:
+        """The output matrix: the identity (n, n), every state measured."""
+        return np.eye(self.jacobian.shape[0])
+
+    @property
+    def D(self) -> np.ndarray:
+        """The feedthrough matrix: zeros (n, m)."""
+        return np.zeros((self.jacobian.shape[0], self.B.shape[1]))
+
+    def to_control(self) -> control.StateSpace:
+        """The model as a :class:`control.StateSpace` (python-control, the optional extra
+        ``control``) with its states, inputs and outputs named (the outputs are the states), in the
+        model's units (time in L/U)."""
+        try:
+            import control
+        except ImportError:  # pragma: no cover - an optional extra
+            raise ImportError("to_control() needs python-control: pip install 'towfmu[control]'") from None
+        states = list(self.state_order)
+        return control.ss(self.A, self.B, self.C, self.D, states=states, inputs=list(self.input_names),
+                          outputs=states, name=f"towfmu_{self.loop}_loop")  # fmt: skip
+
+    # -- the result protocol ---------------------------------------------------------------
+    def _unit_kinds(self) -> Dict[str, str]:
+        return {"jacobian": "model:rate", "eigenvalues": "model:rate", "degree_of_stability": "model:rate",
+                "degree_of_stability_user": "rate", "wall_time": "literal:s"}  # fmt: skip
+
+    def _summary(self) -> Dict[str, object]:
+        u = self.user_units
+        out: Dict[str, object] = {
+            "method": self.method,
+            "loop": self.loop,
+            "shape": f"{self.jacobian.shape[0]} states, {self.B.shape[1]} inputs",
+            "degree_of_stability": self.degree_of_stability,
+            "verdict": self.analysis.verdict,
+            "critical_eigenvalue": complex(self.eigenvalues[0]),
+        }
+        if u.si:
+            out["degree_of_stability_user"] = self.degree_of_stability * u.factor("rate")
+        out["error_estimate"] = self.error_estimate
+        if self.warnings:
+            out["warnings"] = len(self.warnings)
+        return out
+
+    def to_json_dict(self) -> Dict[str, object]:
+        """A, B, the eigenvalues ([re, im], per L/U; for an SI scenario also per second), the verdict,
+        the modes and the extraction's record, as plain JSON types."""
+        u = self.user_units
+        out: Dict[str, object] = {
+            "method": self.method,
+            "loop": self.loop,
+            "state_order": list(self.state_order),
+            "input_names": list(self.input_names),
+            "jacobian": self.jacobian.tolist(),
+            "input_matrix": self.B.tolist(),
+            **{k: v for k, v in self.analysis.to_json_dict().items() if k != "state_order"},
+            "error_estimate": float(self.error_estimate),
+            "perturbation": float(self.perturbation),
+            "perturbation_disagreement": float(self.perturbation_disagreement),
+            "warnings": list(self.warnings),
+            "wall_time_s": float(self.wall_time),
+        }
+        if u.si:
+            r = u.factor("rate")
+            out["eigenvalues_per_second"] = [[float(z.real) * r, float(z.imag) * r] for z in self.eigenvalues]
+            out["degree_of_stability_per_second"] = float(self.degree_of_stability) * r
+        out["units"] = self.units
+        return out
+
+    def to_pandas(self) -> pandas.DataFrame:
+        """One row per eigenvalue: ``real``, ``imag`` [per L/U], damping ratio, damped frequency,
+        and the leading ship's share of the mode."""
+        import pandas
+
+        rows = [{"real": m.eigenvalue.real, "imag": m.eigenvalue.imag, "damping_ratio": m.damping_ratio,
+                 "damped_frequency": m.damped_frequency, "leading_share": m.share.get("leading", float("nan"))}
+                for m in self.analysis.modes]  # fmt: skip
+        return pandas.DataFrame(rows)
+
+    def plot(self, ax: object = None) -> Figure:
+        """The eigenvalues in the complex plane [per L/U] (a matplotlib Figure)."""
+        from towfmu.presentation.figures import eigenvalue_figure
+
+        return eigenvalue_figure(self.eigenvalues, f"{self.method}, {self.loop} loop")
 
 
 class Linearizer:
@@ -385,6 +514,35 @@ class Linearizer:
             raise
         mu = np.linalg.eigvals(phi)
         return StepMap(phi, step_size, algorithm, mu, np.log(mu.astype(complex)) / step_size)
+
+    def input_column(
+        self,
+        operating_point: Optional[Mapping[str, float]] = None,
+        eps: float = 1e-6,
+        overrides: Optional[Mapping[str, Mapping[str, float]]] = None,
+    ) -> np.ndarray:
+        """B: d(dx/dt)/d(delta) (8,) in ``STATE_ORDER`` [prime rates per rad of rudder], by central
+        differences of the hulls' derivative outputs with the leading hull's rudder input ``delta``
+        set to delta0 +- eps after a Gauss-Seidel exchange (no time passes: no coupling error)."""
+        x0 = _operating_vector(operating_point)
+        lead = self.execution.instances["leading"]
+        port = lead.port(["delta"])
+        try:
+            base = self._prepare(x0, [], overrides or {})[("base",)]
+            rates = []
+            for sign in (1.0, -1.0):
+                interrupts.check("linearisation")
+                self._restore(base)
+                self.execution.coupling.exchange()
+                lead.read(port)
+                port.values[0] = port.values[0] + sign * eps
+                lead.write(port)
+                self._read("_dot")
+                rates.append(self._state_vector("_dot"))
+        except BaseException:
+            self._free_prepared()
+            raise
+        return (rates[0] - rates[1]) / (2 * eps)
 
     def linearize(
         self,

@@ -18,15 +18,32 @@ from towfmu.linear.closed_form import STATE_ORDER, coupled_matrix
 from towfmu.linear.criteria import ClassicalVerdict, classical_criteria
 from towfmu.linear.eigen import EigenAnalysis, eigen_analysis
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, Scale, Units
+from towfmu.presentation.result_view import ResultView
 from towfmu.scenario import Scenario
 
 LINEARIZE_CHOICES = ("cosim", "analytic", "both")
 
 
-@dataclass
-class StabilityReport:
-    """jacobian: the one the verdict uses (co-simulation's when extracted);
-    analytic_jacobian: the closed form's (None for 'cosim' alone)."""
+@dataclass(eq=False, repr=False)
+class StabilityReport(ResultView):
+    """The stability verdict that ``towfmu run`` prints.
+
+    Attributes
+    ----------
+    jacobian : ndarray, shape (8, 8)
+        The one the verdict uses (the co-simulation's when extracted) [per L/U], in
+        :data:`towfmu.names.STATE_ORDER`.
+    analysis : EigenAnalysis
+        Its eigenvalues [per L/U], modes and verdict.
+    analytic_jacobian : ndarray, shape (8, 8), or None
+        The closed form's (None for "cosim" alone).
+    classical : ClassicalVerdict
+        The classical criteria (the trailing ship alone).
+    margins, sensitivities : optional
+        Attached by :func:`towfmu.stability_report` (``margins=True``).
+    user_units : Units
+        The scenario's units, in which :meth:`format` and :meth:`to_json_dict` present the numbers.
+    """
 
     scenario: str
     method: str
@@ -39,20 +56,20 @@ class StabilityReport:
     margins: Optional[object] = None  # towfmu.nonlinear.margins.Margins, attached by the caller
     sensitivities: Optional[object] = None  # towfmu.studies.sensitivity.Sensitivities, attached by the caller
 
-    units: Units = NONDIMENSIONAL_UNITS  # the scenario's (SI or nondimensional), for the text and JSON
+    user_units: Units = NONDIMENSIONAL_UNITS  # the scenario's (SI or nondimensional), for the text and JSON
     warnings: tuple = ()  # the scenario's sanity warnings (towfmu.scenario.sanity.ScenarioWarning)
     state_order = STATE_ORDER
 
     @property
     def scale(self) -> Optional[Scale]:
         """An SI scenario's (L, U, rho); None for a nondimensional one."""
-        return self.units.scale if self.units.si else None
+        return self.user_units.scale if self.user_units.si else None
 
     def to_json_dict(self) -> dict:
         """``linear.json`` (:func:`towfmu.presentation.analyses.stability_json`)."""
         from towfmu.presentation.analyses import stability_json
 
-        return stability_json(self, self.units)
+        return stability_json(self, self.user_units)
 
     def eigenvalue_difference(self) -> float:
         """The largest distance from an eigenvalue of the verdict's Jacobian to the nearest one of the
@@ -66,7 +83,41 @@ class StabilityReport:
         """The lines ``towfmu run`` prints (:func:`towfmu.presentation.analyses.stability_text`)."""
         from towfmu.presentation.analyses import stability_text
 
-        return stability_text(self, self.units)
+        return stability_text(self, self.user_units)
+
+    def __str__(self) -> str:
+        return self.format()
+
+    def _unit_kinds(self) -> dict[str, str]:
+        return {"degree_of_stability": "model:rate", "degree_of_stability_per_second": "literal:1/s",
+                "max_abs_difference": "model:rate"}  # fmt: skip
+
+    def _summary(self) -> dict[str, Any]:
+        a = self.analysis
+        out: dict[str, Any] = {"scenario": self.scenario, "method": self.method, "verdict": a.verdict,
+                               "degree_of_stability": a.degree_of_stability}  # fmt: skip
+        if self.user_units.si:
+            out["degree_of_stability_per_second"] = a.degree_of_stability * self.user_units.factor("rate")
+        out["classical"] = "stable" if self.classical.stable else "unstable"
+        if self.max_abs_difference is not None:
+            out["max_abs_difference"] = self.max_abs_difference
+        out["margins"] = self.margins is not None
+        return out
+
+    def to_pandas(self) -> Any:
+        """One row per eigenvalue of the verdict's Jacobian (``real``, ``imag`` [per L/U], ...)."""
+        import pandas
+
+        rows = [{"real": m.eigenvalue.real, "imag": m.eigenvalue.imag, "damping_ratio": m.damping_ratio,
+                 "damped_frequency": m.damped_frequency, "leading_share": m.share.get("leading", float("nan"))}
+                for m in self.analysis.modes]  # fmt: skip
+        return pandas.DataFrame(rows)
+
+    def plot(self, ax: Any = None) -> Any:
+        """The eigenvalues in the complex plane [per L/U] (a matplotlib Figure)."""
+        from towfmu.presentation.figures import eigenvalue_figure
+
+        return eigenvalue_figure(self.analysis.eigenvalues, f"{self.scenario} ({self.method})")
 
 
 def analytic_jacobian(scenario: Scenario) -> np.ndarray:
@@ -118,7 +169,7 @@ def stability_report(
         diff,
         classical,
         extraction,
-        units=scenario.user_units,
+        user_units=scenario.user_units,
         warnings=tuple(scenario.warnings),
     )
 

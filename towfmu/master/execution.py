@@ -12,7 +12,7 @@ import math
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Callable, Dict, List, Mapping, Optional, Sequence
+from typing import TYPE_CHECKING, Callable, Dict, List, Mapping, Optional, Sequence
 
 import numpy as np
 
@@ -24,15 +24,35 @@ from towfmu.master.algorithms import Algorithm, make_algorithm
 from towfmu.master.coupling import Coupling
 from towfmu.master.fmu_instance import FmuInstance, check_system_fmus
 from towfmu.master.observers import Observer, ProgressObserver, TimeSeriesRecorder
+from towfmu.names import SIGNAL_NAMES
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, SIGNAL_KINDS, Units
+from towfmu.presentation.result_view import ResultView
 from towfmu.system import SystemDescription
 
+if TYPE_CHECKING:
+    import pandas
+    from matplotlib.figure import Figure
 
-@dataclass
-class SimulationResult:
-    """time: (n,) output times; signals: name -> (n,) values (angles in rad);
-    completed: False if the run stopped early, message says why and when (an FMU
-    failure: ``failure``; a signal: ``interrupted``); extras["peaks"]: max |value|
-    of each signal over every output row (also those a bounded buffer dropped)."""
+
+@dataclass(eq=False, repr=False)
+class SimulationResult(ResultView):
+    """A run's time series, in the scenario's units (SI for an SI scenario, else L and L/U).
+
+    Attributes
+    ----------
+    time : ndarray, shape (n,)
+        Output times [s or L/U].
+    signals : dict of str to ndarray, shape (n,)
+        Keyed by :data:`towfmu.names.SIGNAL_NAMES` (the states in their user order
+        :data:`towfmu.names.STATE_NAMES`, then delta and gamma); angles in rad. ``run["y1"]`` is
+        ``run.signals["y1"]`` and ``run["time"]`` is ``run.time``.
+    completed : bool
+        False if the run stopped early; ``message`` says why and when (an FMU failure:
+        ``failure``; a signal: ``interrupted``).
+    extras : dict
+        ``extras["peaks"]``: max |value| of each signal over every output row (also those a bounded
+        buffer dropped); ``extras["rows"]``: the rows made.
+    """
 
     time: np.ndarray
     signals: Dict[str, np.ndarray]
@@ -48,9 +68,75 @@ class SimulationResult:
     failure: Optional[FmuCallError] = None
     #: The signal number that interrupted the run, if one did.
     interrupted: Optional[int] = None
+    #: The scenario's units (what ``units`` names); set by :func:`towfmu.simulate`.
+    user_units: Units = NONDIMENSIONAL_UNITS
 
     def __getitem__(self, name: str) -> np.ndarray:
+        """``run["time"]`` or a signal by name (``run["y1"]``)."""
+        if name == "time":
+            return self.time
         return self.signals[name]
+
+    def keys(self) -> List[str]:
+        """``["time", *signals]``: the names ``run[name]`` takes."""
+        return ["time", *self.signals]
+
+    def _unit_kinds(self) -> Dict[str, str]:
+        kinds = {"time": "time", **{n: SIGNAL_KINDS.get(n, "angle") for n in self.signals}}
+        return {**kinds, "stop_time_reached": "time", "step_size": "time", "wall_time": "literal:s"}
+
+    def _summary(self) -> Dict[str, object]:
+        out: Dict[str, object] = {
+            "completed": self.completed,
+            "rows": int(self.time.size),
+            "stop_time_reached": self.stop_time_reached,
+            "step_size": self.step_size,
+            "algorithm": self.algorithm,
+            "wall_time": self.wall_time,
+        }
+        for n in ("y1", "y2", "delta"):
+            if n in self.signals and self.signals[n].size:
+                out[f"max|{n}|"] = float(np.max(np.abs(self.signals[n])))
+        if not self.completed:
+            out["message"] = self.message[:120]
+        return out
+
+    @property
+    def units(self) -> Dict[str, str]:  # the keys of ``run[...]`` too: max|y1| is in y1's unit
+        u = super().units
+        return {**u, **{f"max|{n}|": u[n] for n in ("y1", "y2", "delta") if n in u}}
+
+    def to_json_dict(self) -> Dict[str, object]:
+        """The time series and the run's record as plain JSON types (the columns of ``timeseries.csv``
+        with angles in rad), in the scenario's units; ``units`` names each."""
+        return {
+            "time": self.time.tolist(),
+            "signals": {n: np.asarray(v).tolist() for n, v in self.signals.items()},
+            "completed": bool(self.completed),
+            "message": self.message,
+            "stop_time_reached": float(self.stop_time_reached),
+            "wall_time": float(self.wall_time),
+            "algorithm": self.algorithm,
+            "step_size": float(self.step_size),
+            "n_steps": int(self.n_steps),
+            "units": self.units,
+        }
+
+    def to_pandas(self) -> pandas.DataFrame:
+        """One row per output time: ``time`` and every signal (the scenario's units, angles in rad)."""
+        import pandas
+
+        return pandas.DataFrame({"time": self.time, **{n: self.signals[n] for n in self.signals}})
+
+    def plot(self, ax: object = None) -> Figure:
+        """The offsets, rudder angle, towline angle and leading heading against time (a matplotlib
+        Figure of four axes; angles drawn in degrees)."""
+        from towfmu.presentation.figures import simulation_figure
+
+        missing = [n for n in SIGNAL_NAMES if n not in self.signals]
+        if missing:
+            raise KeyError(f"the result has no signals {missing}")
+        return simulation_figure(self.time, self.signals, self.user_units.si, not self.completed)
 
 
 class Execution:

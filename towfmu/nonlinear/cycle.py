@@ -28,6 +28,7 @@ from towfmu.nonlinear.motion import (
 )
 from towfmu.nonlinear.normal_form import HopfPoint, LinearPrediction, linear_prediction, nearest_hopf
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
+from towfmu.presentation.result_view import ResultView
 from towfmu.scenario import Scenario
 
 #: The perturbations' gap must shrink below this factor (stable) or grow above its inverse (unstable).
@@ -43,8 +44,8 @@ DEFAULT_STEP = 0.04
 # --------------------------------------------------------------------------- one long run
 
 
-@dataclass
-class LimitCycleResult:
+@dataclass(eq=False, repr=False)
+class LimitCycleResult(ResultView):
     """:func:`limit_cycle`'s answer: ``verdict`` the motion; ``linear`` the linear prediction at the
     scenario; ``hopf`` the nearest Hopf point in TC (None for given gains or none found) and
     ``normal_form`` its cycle at this TC (amplitudes, period) where it has one; ``segments`` the
@@ -63,6 +64,39 @@ class LimitCycleResult:
     engine: str
     step_size: float
     result: Optional[SimulationResult] = field(default=None, repr=False)
+    #: The scenario's units (``to_json_dict``, ``units``); set by :func:`towfmu.limit_cycle`.
+    user_units: Units = NONDIMENSIONAL_UNITS
+
+    def _unit_kinds(self) -> dict[str, str]:
+        return {"tc": "time", "step_size": "time", "period": "time", "degree_of_stability": "rate",
+                "wall_time": "literal:s"}  # fmt: skip
+
+    def _summary(self) -> dict[str, Any]:
+        u = self.user_units
+        v = self.verdict
+        out: dict[str, Any] = {"scenario": self.scenario, "verdict": v.verdict,
+                               "degree_of_stability": self.linear.degree * u.factor("rate")}  # fmt: skip
+        if self.tc is not None:
+            out["tc"] = self.tc * u.factor("time")
+        period = getattr(v, "period", None)
+        if period is not None:
+            out["period"] = period * u.factor("time")
+        out["engine"] = self.engine
+        out["segments"] = len(self.segments)
+        out["wall_time"] = self.wall_time
+        return out
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """``motion.json`` of ``towfmu limit-cycle`` (:func:`towfmu.presentation.nonlinear.limit_cycle_json`)."""
+        from towfmu.presentation.nonlinear import limit_cycle_json
+
+        return limit_cycle_json(self, self.user_units)
+
+    def plot(self, ax: Any = None) -> Any:
+        """The whole run's time series (:meth:`SimulationResult.plot`); needs ``keep_result``."""
+        if self.result is None:
+            raise ValueError("the result was not kept (limit_cycle(..., keep_result=True))")
+        return self.result.plot()
 
     def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
         """The report of ``towfmu limit-cycle SCENARIO`` (:func:`towfmu.presentation.nonlinear.limit_cycle_text`)."""

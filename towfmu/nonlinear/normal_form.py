@@ -13,6 +13,7 @@ from numpy.typing import NDArray
 from towfmu.errors import ScenarioError
 from towfmu.names import STATE_ORDER
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
+from towfmu.presentation.result_view import ResultView, equal_values
 from towfmu.scenario import Controller, Scenario
 from towfmu.studies.crossing import crossings
 from towfmu.studies.parameters import AnalyticModel
@@ -190,6 +191,65 @@ class HopfPoint:
         return hopf_point_text(self, units)
 
 
+class HopfPoints(ResultView, list):  # type: ignore[misc]
+    """:func:`hopf_points`' answer: a list of :class:`HopfPoint` (ascending TC) that also says its
+    units, exports (``to_json_dict``, ``to_pandas``: one row per point) and plots (degree of
+    stability against TC, the Hopf points marked).
+
+    Attributes
+    ----------
+    scenario : str
+        The scenario's name.
+    tc_range : tuple of float
+        The TC range searched [L/U].
+    user_units : Units
+        The scenario's units, in which ``to_json_dict`` and ``to_pandas`` present the numbers.
+    """
+
+    def __init__(self, points: list[HopfPoint], scenario: str = "", tc_range: tuple[float, float] = (0.05, 20.0),
+                 user_units: Units = NONDIMENSIONAL_UNITS) -> None:  # fmt: skip
+        list.__init__(self, points)
+        self.scenario = scenario
+        self.tc_range = tc_range
+        self.user_units = user_units
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, HopfPoints):
+            return list(self) == list(other) and equal_values(self.tc_range, other.tc_range)
+        return list.__eq__(self, other)  # a plain list compares by its points
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def _unit_kinds(self) -> dict[str, str]:
+        return {"tc": "time", "period": "time", "frequency": "rate", "tc_range": "time"}
+
+    def _summary(self) -> dict[str, Any]:
+        t = self.user_units.factor("time")
+        pts = ", ".join(f"{p.tc * t:.4g} ({p.kind})" for p in self[:6]) + (", ..." if len(self) > 6 else "")
+        return {"scenario": self.scenario, "points": len(self), "tc": pts or "none in range"}
+
+    def _rows(self) -> list[dict[str, Any]]:
+        u = self.user_units
+        t, r = u.factor("time"), u.factor("rate")
+        return [{"tc": p.tc * t, "direction": p.direction, "frequency": p.frequency * r, "period": p.period * t,
+                 "l1": p.l1, "kind": p.kind} for p in self]  # fmt: skip
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """The points (TC, direction, frequency, period, l1, kind) in the scenario's units."""
+        t = self.user_units.factor("time")
+        return {"scenario": self.scenario, "tc_range": [x * t for x in self.tc_range], "points": self._rows(),
+                "units": self.units}  # fmt: skip
+
+    def to_pandas(self) -> Any:
+        """One row per Hopf point."""
+        import pandas
+
+        return pandas.DataFrame(self._rows(), columns=["tc", "direction", "frequency", "period", "l1", "kind"])
+
+    def __repr__(self) -> str:
+        return ResultView.__repr__(self)
+
+
 def _mode_amplitudes(scenario: Scenario, q: NDArray) -> dict[str, float]:
     x = dict(zip(STATE_ORDER, q, strict=True))
     k_psi, k_v, k_r, k_y = scenario.controller.resolved_gains(scenario.leading)
@@ -200,9 +260,9 @@ def _mode_amplitudes(scenario: Scenario, q: NDArray) -> dict[str, float]:
     return {k: 2.0 * abs(v) for k, v in vals.items()}
 
 
-def hopf_points(scenario: Scenario, tc_range: tuple[float, float] = (0.05, 20.0), n: int = 160) -> list[HopfPoint]:
+def hopf_points(scenario: Scenario, tc_range: tuple[float, float] = (0.05, 20.0), n: int = 160) -> HopfPoints:
     """Every Hopf point in TC of the scenario's T, l, xp (see :func:`critical_time_constant`)."""
-    out = []
+    out = HopfPoints([], scenario.name, (float(tc_range[0]), float(tc_range[1])), scenario.user_units)
     for tc, direction in critical_time_constant(scenario, tc_range, n):
         sc = with_time_constant(scenario, tc)
         lam, c1, q, l1 = first_lyapunov(sc)

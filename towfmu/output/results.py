@@ -19,6 +19,7 @@ import numpy as np
 from towfmu.names import GAIN_NAMES, SIGNAL_NAMES
 from towfmu.outdir import replacing, save_figure
 from towfmu.physics.units import SIGNAL_UNITS
+from towfmu.presentation.figures import PLOTS, draw_signals  # the thesis' plots: one table
 
 if TYPE_CHECKING:
     from towfmu.scenario import Scenario
@@ -52,23 +53,6 @@ SI_CSV_COLUMNS: dict[str, tuple[str, str, str]] = {
     **{f"{n}_{SIGNAL_UNITS[n].replace('rad', 'deg').replace('/', '_')}": (n, SIGNAL_UNITS[n],
        SIGNAL_UNITS[n].replace("rad", "deg")) for n in SIGNAL_NAMES},
 }  # fmt: skip
-
-#: The plots of the thesis (Figs. 4-8 and 9-13): file stem -> (title, y label, signals, in degrees).
-PLOTS: dict[str, tuple[str, str, tuple[str, ...], bool]] = {
-    "offsets": ("Ship offsets vs. time", "offset y [ship lengths]", ("y1", "y2"), False),
-    "rudder": ("Leading ship rudder angle vs. time", "rudder angle delta [deg]", ("delta",), True),
-    "towline": ("Towline angle vs. time", "towline angle gamma [deg]", ("gamma",), True),
-    "heading_leading": ("Leading ship heading angle vs. time", "heading psi1 [deg]", ("psi1",), True),
-    "heading_trailing": ("Trailing ship heading angle vs. time", "heading psi2 [deg]", ("psi2",), True),
-}
-_LABELS = {
-    "y1": "y1 (leading, SLICE)",
-    "y2": "y2 (trailing, Kaimalino)",
-    "delta": "delta",
-    "gamma": "gamma",
-    "psi1": "psi1",
-    "psi2": "psi2",
-}
 
 
 def _signals(result: Any) -> tuple[np.ndarray, dict[str, np.ndarray]]:
@@ -163,29 +147,13 @@ def write_plots(
     out_dir.mkdir(parents=True, exist_ok=True)
     time, signals = _signals(result)
     stopped_early = not getattr(result, "completed", True)
-    labels = {**_LABELS, "y1": f"y1 (leading, {ship_names[0]})", "y2": f"y2 (trailing, {ship_names[1]})"}
-    labels["psi1"] = f"psi1 ({ship_names[0]})"
-    labels["psi2"] = f"psi2 ({ship_names[1]})"
     paths = []
-    for stem, (caption, ylabel, names, degrees) in PLOTS.items():
+    for stem in PLOTS:
         if between is not None:
             between()
-        if si and stem == "offsets":
-            ylabel = "offset y [m]"
         fig = Figure(figsize=(7.0, 4.0), layout="constrained")
         FigureCanvasAgg(fig)  # no pyplot: no global state, no GUI backend
-        ax = fig.add_subplot()
-        for name in names:
-            y = np.degrees(signals[name]) if degrees else signals[name]
-            ax.plot(time, y, label=labels.get(name, name), linewidth=1.2)
-        if stopped_early and time.size:
-            ax.axvline(time[-1], color="tab:red", linestyle="--", linewidth=0.8, label="run stopped")
-        ax.set_xlabel("time t [s]" if si else "time t [ship lengths at towing speed]")
-        ax.set_ylabel(ylabel)
-        ax.set_title(f"{title}: {caption}" if title else caption)
-        ax.grid(True, alpha=0.3)
-        if len(names) > 1 or stopped_early or name in ("psi1", "psi2"):
-            ax.legend(loc="best", fontsize="small")
+        draw_signals(fig.add_subplot(), stem, time, signals, si, title, ship_names, stopped_early)
         path = out_dir / f"{stem}.png"
         save_figure(fig, path, dpi=110)
         paths.append(path)

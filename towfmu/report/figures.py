@@ -141,7 +141,7 @@ def degree_histogram(unc: Any) -> str:
     the legend), zero and the nominal value marked."""
     fig = _figure(6.5, 3.8)
     ax = fig.add_subplot()
-    units = getattr(unc, "units", NONDIMENSIONAL_UNITS)
+    units = getattr(unc, "user_units", NONDIMENSIONAL_UNITS)
     r = units.factor("rate")
     d = unc.degree[np.isfinite(unc.degree)] * r
     lo, hi = np.quantile(d, [0.005, 0.995])
@@ -162,7 +162,7 @@ def tc_histogram(unc: Any) -> Optional[str]:
     """The histogram of the critical TC of the samples, the scenario's TC marked."""
     if unc.tc_crit is None:
         return None
-    units = getattr(unc, "units", NONDIMENSIONAL_UNITS)
+    units = getattr(unc, "user_units", NONDIMENSIONAL_UNITS)
     ft = units.factor("time")
     t = unc.tc_crit[np.isfinite(unc.tc_crit)] * ft
     if t.size == 0:

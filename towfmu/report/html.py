@@ -113,7 +113,7 @@ def _uncertainty_context(unc: Any) -> dict[str, Any]:
         if sob:
             figs.append({"src": sob, "caption": f"Sobol indices of {what}"})
     if unc.region is not None:
-        figs.append({"src": figures.probability_region_figure(unc.region, unc.units),
+        figs.append({"src": figures.probability_region_figure(unc.region, unc.user_units),
                      "caption": "Probability of instability with its 5/50/95 % contours"})  # fmt: skip
     sobol_rows = []
     if unc.sobol:

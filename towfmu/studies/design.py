@@ -33,6 +33,8 @@ from towfmu.control.plant import rudder_arrays
 from towfmu.errors import ScenarioError
 from towfmu.linear.closed_form import coupled_matrix
 from towfmu.names import GAIN_NAMES, STATE_ORDER
+from towfmu.physics.units import GAIN_KINDS, Units
+from towfmu.presentation.result_view import ResultView
 from towfmu.studies.design_spec import ENVELOPE_PARAMETERS, DesignSpec
 
 __all__ = [
@@ -161,8 +163,8 @@ class Reference:
     degrees: NDArray[np.float64] = field(repr=False)
 
 
-@dataclass
-class DesignResult:
+@dataclass(eq=False, repr=False)
+class DesignResult(ResultView):
     """What :func:`design_autopilot` found.
 
     gains: (k_psi, k_v, k_r, k_y) [rad per unit state]; worst_degree_of_stability over the envelope
@@ -198,6 +200,45 @@ class DesignResult:
     def controller(self) -> dict[str, Any]:
         """The block a scenario accepts as its ``controller``: ``{"gains": {...}}``."""
         return {"gains": {k: float(v) for k, v in zip(GAIN_NAMES, self.gains, strict=True)}}
+
+    def _user_units(self) -> Units:
+        return self.spec.base.user_units
+
+    def _unit_kinds(self) -> dict[str, str]:
+        return {**{n: GAIN_KINDS[n] for n in GAIN_NAMES}, "worst_degree_of_stability": "model:rate",
+                "effort": "angle", "effort_limit": "angle", "seconds": "literal:s"}  # fmt: skip
+
+    def _summary(self) -> dict[str, Any]:
+        u = self._user_units()
+        return {"name": self.spec.name,
+                **{n: float(k) * u.factor(GAIN_KINDS[n]) for n, k in zip(GAIN_NAMES, self.gains, strict=True)},
+                "worst_degree_of_stability": self.worst_degree_of_stability,
+                "stable_everywhere": self.stable_everywhere, "effort": self.effort.peak,
+                "effort_limit": self.effort_limit, "plants": int(np.prod(self.grid_shape)),
+                "seconds": self.seconds}  # fmt: skip
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """``design.json`` (:func:`towfmu.studies.design_output.design_json`), in the base's units."""
+        from towfmu.studies.design_output import design_json
+
+        return design_json(self)
+
+    def to_pandas(self) -> Any:
+        """One row per gain set: the design, pole placement and the best pole placement, with the
+        worst degree of stability [per L/U] and the peak rudder angle [rad] (gains in the base's units)."""
+        import pandas
+
+        u = self._user_units()
+        rows = []
+        for label, k, worst, effort in [("design", self.gains, self.worst_degree_of_stability, self.effort),
+                                        *[(name, r.gains, r.worst_degree_of_stability, r.effort)
+                                          for name, r in (("pole_placement", self.pole_placement),
+                                                          ("best_pole_placement", self.best_pole_placement))
+                                          if r is not None]]:  # fmt: skip
+            rows.append({"design": label, **{n: float(x) * u.factor(GAIN_KINDS[n])
+                                             for n, x in zip(GAIN_NAMES, k, strict=True)},
+                         "worst_degree_of_stability": worst, "effort": effort.peak})  # fmt: skip
+        return pandas.DataFrame(rows).set_index("design")
 
 
 def worst_point(spec: DesignSpec, degrees: NDArray) -> tuple[float, dict[str, Any]]:

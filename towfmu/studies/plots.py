@@ -63,6 +63,16 @@ def _fixed_text(spec: Any, varied: set[str]) -> str:
 def plot_sweep(result: SweepResult, path: Union[str, Path]) -> Path:
     """Degree of stability against the varied parameter; returns the path written."""
     plt = _pyplot()
+    fig = sweep_figure(result)
+    out = Path(path)
+    save_figure(fig, out, dpi=130)
+    plt.close(fig)
+    return out
+
+
+def sweep_figure(result: SweepResult) -> Any:
+    """The sweep's figure (a matplotlib Figure, open: close it with ``pyplot.close``)."""
+    plt = _pyplot()
     spec = result.spec
     units = spec.base.user_units
     fx, fr = units.parameter_factor(spec.vary.name), units.factor("rate")
@@ -83,10 +93,7 @@ def plot_sweep(result: SweepResult, path: Union[str, Path]) -> Path:
     ax.grid(True, alpha=0.3)
     if any(result.combinations[0]):
         ax.legend(fontsize=8)
-    out = Path(path)
-    save_figure(fig, out, dpi=130)
-    plt.close(fig)
-    return out
+    return fig
 
 
 def _hatch(ax: Any, x: np.ndarray, y: np.ndarray, mask: np.ndarray, hatch: str, color: Any) -> bool:
@@ -100,6 +107,16 @@ def _hatch(ax: Any, x: np.ndarray, y: np.ndarray, mask: np.ndarray, hatch: str, 
 
 def plot_region(result: RegionResult, path: Union[str, Path]) -> Path:
     """The region plot (see the module docstring); returns the path written."""
+    plt = _pyplot()
+    fig = region_figure(result)
+    out = Path(path)
+    save_figure(fig, out, dpi=130)
+    plt.close(fig)
+    return out
+
+
+def region_figure(result: RegionResult) -> Any:
+    """The region's figure (a matplotlib Figure, open: close it with ``pyplot.close``)."""
     plt = _pyplot()
     from matplotlib.colors import TwoSlopeNorm
     from matplotlib.patches import Patch
@@ -167,7 +184,4 @@ def plot_region(result: RegionResult, path: Union[str, Path]) -> Path:
     ax.set_title(f"{spec.name}: critical {spec.y.parameter.symbol} vs {spec.x.parameter.symbol} "
                  f"({result.method}, {root})\n{_fixed_text(spec, varied)}", fontsize=10)  # fmt: skip
     ax.grid(True, alpha=0.3)
-    out = Path(path)
-    save_figure(fig, out, dpi=130)
-    plt.close(fig)
-    return out
+    return fig

@@ -40,6 +40,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from towfmu.errors import Interrupted, ScenarioError
+from towfmu.physics.units import Units
+from towfmu.presentation.result_view import ResultView
 from towfmu.studies.classical import classical_stable
 from towfmu.studies.crossing import crossings
 from towfmu.studies.executors import Executor, make_executor
@@ -76,9 +78,9 @@ def region_task(
 # --------------------------------------------------------------------------- the region
 
 
-@dataclass
-class RegionResult:
-    """A computed region.
+@dataclass(eq=False, repr=False)
+class RegionResult(ResultView):
+    """A computed region, in the model's units (``to_json_dict``/``to_pandas``: the base's).
 
     outer_names / outer_values (n, m): the outer points (family parameters, then x); y_name, y (ny,);
     degree (n, ny): the scan (the degree of stability map); point, value, direction, frequency (c,):
@@ -134,6 +136,54 @@ class RegionResult:
             "classical_pessimistic": int(np.sum(~self.classical & coupled_stable)),
             "points": int(self.degree.size),
         }
+
+    def _user_units(self) -> Units:
+        return self.spec.base.user_units
+
+    def _unit_kinds(self) -> dict[str, str]:
+        names = [*self.outer_names, self.y_name]
+        return {**{n: f"parameter:{n}" for n in names}, "value": f"parameter:{self.y_name}",
+                "y": f"parameter:{self.y_name}", "degree": "rate", "frequency": "rate",
+                "elapsed": "literal:s"}  # fmt: skip
+
+    def _summary(self) -> dict[str, Any]:
+        counts = {st: int(np.sum(self.status == st)) for st in ("crossing", "stable throughout", "unstable throughout")}
+        return {"name": self.spec.name, "scanned": self.y_name, "over": ", ".join(self.outer_names),
+                "points": len(self.outer_values), "crossings": int(self.value.size), **counts,
+                "method": self.method, "root": self.root, "elapsed": self.elapsed}  # fmt: skip
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """``region.json`` (:func:`towfmu.studies.results_io.region_summary`) plus the crossings, in
+        the base's units."""
+        from towfmu.studies.results_io import region_summary
+
+        df = self._crossing_rows()
+        return {**region_summary(self), "crossing_rows": df}
+
+    def _crossing_rows(self) -> list[dict[str, Any]]:
+        u = self._user_units()
+        fy, fr = u.parameter_factor(self.y_name), u.factor("rate")
+        rows = []
+        for c, p in enumerate(self.point):
+            coords = self.outer_values[int(p)]
+            rows.append({**{n: float(v) * u.parameter_factor(n) for n, v in zip(self.outer_names, coords, strict=True)},
+                         f"{self.y_name}_crit": float(self.value[c]) * fy, "direction": int(self.direction[c]),
+                         "critical_frequency": float(self.frequency[c]) * fr})  # fmt: skip
+        return rows
+
+    def to_pandas(self) -> Any:
+        """One row per crossing: the outer point's parameters, ``<y>_crit``, ``direction`` (+1
+        stable->unstable) and ``critical_frequency`` (the base scenario's units)."""
+        import pandas
+
+        cols = [*self.outer_names, f"{self.y_name}_crit", "direction", "critical_frequency"]
+        return pandas.DataFrame(self._crossing_rows(), columns=cols)
+
+    def plot(self, ax: Any = None) -> Any:
+        """The region's figure (the one ``towfmu region`` writes; a matplotlib Figure)."""
+        from towfmu.studies.plots import region_figure
+
+        return region_figure(self)
 
 
 def _chunks(n: int, size: int) -> list[tuple[int, int]]:

@@ -166,7 +166,23 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
                             repr(float(result.frequency[c, j]) * fr), verdict])  # fmt: skip
     files = [path]
     path = out / "sweep.json"
-    summary = {
+    summary = sweep_summary(result)
+    write_text(path, json.dumps(summary, indent=2) + "\n")
+    files.append(path)
+    if plot:
+        from towfmu.studies.plots import plot_sweep
+
+        files.append(plot_sweep(result, out / "sweep.png"))
+    return files
+
+
+def sweep_summary(result: SweepResult) -> dict[str, Any]:
+    """sweep.json: the spec, the base, per curve its zero crossings and degree range, in the base's units."""
+    names = [a.name for a in result.spec.series]
+    units = result.spec.base.user_units
+    fs = {n: units.parameter_factor(n) for n in names}
+    fx, fr = units.parameter_factor(result.spec.vary.name), units.factor("rate")
+    return {
         "spec": result.spec.source,
         "base": result.spec.base.source,
         "method": result.method,
@@ -185,13 +201,6 @@ def write_sweep(result: SweepResult, out_dir: Union[str, Path], plot: bool = Tru
         "executor": result.executor,
         "units": _units_entry(units, [*names, result.spec.vary.name]),
     }
-    write_text(path, json.dumps(summary, indent=2) + "\n")
-    files.append(path)
-    if plot:
-        from towfmu.studies.plots import plot_sweep
-
-        files.append(plot_sweep(result, out / "sweep.png"))
-    return files
 
 
 def describe_sweep(result: SweepResult) -> str:

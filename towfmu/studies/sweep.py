@@ -20,6 +20,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from towfmu.errors import Interrupted
+from towfmu.physics.units import Units
+from towfmu.presentation.result_view import ResultView
 from towfmu.studies.executors import Executor, make_executor
 from towfmu.studies.parameters import ModelSpec, get_model
 from towfmu.studies.spec import (
@@ -40,11 +42,23 @@ def sweep_task(model_spec: ModelSpec, names: tuple[str, ...], values: NDArray) -
     return model.spectrum({n: values[:, i] for i, n in enumerate(names)})
 
 
-@dataclass
-class SweepResult:
-    """A computed sweep: ``combinations`` (the series values of each curve), ``x`` (n,) the varied
-    parameter, ``degree`` and ``frequency`` (n_curves, n) [per nondimensional time, rad per
-    nondimensional time]; ``elapsed`` [s]; ``executor``."""
+@dataclass(eq=False, repr=False)
+class SweepResult(ResultView):
+    """A computed sweep, in the model's units (``to_json_dict``/``to_pandas``: the base's).
+
+    Attributes
+    ----------
+    combinations : list of dict
+        The series parameters' values of each curve (one empty dict without series).
+    x : ndarray, shape (n,)
+        The varied parameter's values [model units].
+    degree : ndarray, shape (n_curves, n)
+        The degree of stability at each point [per L/U] (NaN: not computed).
+    frequency : ndarray, shape (n_curves, n)
+        |Im| of the critical eigenvalue [rad per L/U].
+    elapsed : float
+        Wall time [s]; ``executor`` where it ran.
+    """
 
     spec: SweepSpec
     method: str
@@ -55,6 +69,51 @@ class SweepResult:
     elapsed: float = 0.0
     executor: str = ""
     extraction: str = "derivatives"
+
+    def _user_units(self) -> Units:
+        return self.spec.base.user_units
+
+    def _unit_kinds(self) -> dict[str, str]:
+        names = [a.name for a in self.spec.series] + [self.spec.vary.name]
+        return {**{n: f"parameter:{n}" for n in names}, "x": f"parameter:{self.spec.vary.name}",
+                "degree": "rate", "frequency": "rate", "elapsed": "literal:s"}  # fmt: skip
+
+    def _summary(self) -> dict[str, Any]:
+        fr = self._user_units().factor("rate")
+        d = self.degree[np.isfinite(self.degree)] * fr
+        crossings = sum(len(c) for c in self.zero_crossings())
+        return {"name": self.spec.name, "vary": self.spec.vary.name, "points": int(self.x.size),
+                "curves": len(self.combinations), "method": self.method,
+                "degree": f"[{d.min():.4g}, {d.max():.4g}]" if d.size else "none computed",
+                "zero_crossings": crossings, "elapsed": self.elapsed}  # fmt: skip
+
+    def to_json_dict(self) -> dict[str, Any]:
+        """``sweep.json`` (:func:`towfmu.studies.results_io.sweep_summary`), in the base's units."""
+        from towfmu.studies.results_io import sweep_summary
+
+        return sweep_summary(self)
+
+    def to_pandas(self) -> Any:
+        """One row per point: the series parameters, the varied one, ``degree`` and ``frequency``
+        (the base scenario's units)."""
+        import pandas
+
+        u = self._user_units()
+        fx, fr = u.parameter_factor(self.spec.vary.name), u.factor("rate")
+        rows = []
+        for c, combo in enumerate(self.combinations):
+            for j, x in enumerate(self.x):
+                rows.append({**{k: v * u.parameter_factor(k) for k, v in combo.items()},
+                             self.spec.vary.name: float(x) * fx, "degree": float(self.degree[c, j]) * fr,
+                             "frequency": float(self.frequency[c, j]) * fr})  # fmt: skip
+        return pandas.DataFrame(rows)
+
+    def plot(self, ax: Any = None) -> Any:
+        """The degree of stability against the varied parameter, one curve per combination (the
+        figure ``towfmu sweep`` writes; a matplotlib Figure)."""
+        from towfmu.studies.plots import sweep_figure
+
+        return sweep_figure(self)
 
     def zero_crossings(self) -> list[list[dict[str, Any]]]:
         """Per curve, the sign changes of the degree along x by linear interpolation (as the

@@ -46,6 +46,7 @@ from towfmu.control.gains import CONTROLLABILITY_TOL, controllability_ratio, pla
 from towfmu.errors import ScenarioError
 from towfmu.linear.closed_form import coupled_matrix
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
+from towfmu.presentation.result_view import ResultView
 from towfmu.scenario import Scenario, parse_scenario
 from towfmu.studies.sample_stats import clopper_pearson, histogram, quantiles, wilson_interval
 from towfmu.studies.sobol import sobol_indices
@@ -409,9 +410,27 @@ def probability_region(base: Scenario, spec: UncertaintySpec, x_name: str = "len
 # --------------------------------------------------------------------------- the whole study
 
 
-@dataclass
-class UncertaintyResult:
-    """Everything :func:`run_uncertainty` computes (see :meth:`to_json_dict` for the fields)."""
+@dataclass(eq=False, repr=False)
+class UncertaintyResult(ResultView):
+    """Everything :func:`run_uncertainty` computes (see :meth:`to_json_dict` for the fields).
+
+    Attributes
+    ----------
+    degree : ndarray, shape (samples,)
+        Each sample's degree of stability [per L/U].
+    nominal_degree : float
+        The nominal scenario's [per L/U].
+    unstable : int
+        Valid samples with a degree > 0; ``probability`` = unstable / valid.
+    wilson, clopper_pearson : tuple of float
+        95 % intervals of the probability.
+    tc_crit : ndarray, shape (k,), or None
+        Each sample's critical control time constant [L/U] (NaN: none in range).
+    sobol : dict or None
+        The Sobol indices of the degree and of 1[D > 0].
+    user_units : Units
+        The scenario's units, in which :meth:`describe` and :meth:`to_json_dict` present the numbers.
+    """
 
     scenario: str
     spec: UncertaintySpec
@@ -432,7 +451,7 @@ class UncertaintyResult:
     complete: bool = False
     #: The scenario's units, in which :meth:`describe` and :meth:`to_json_dict` present the numbers
     #: (computed in the model's: degrees per L/U, TC in L/U).
-    units: Units = NONDIMENSIONAL_UNITS
+    user_units: Units = NONDIMENSIONAL_UNITS
     #: Each sample's failure code (:data:`FAILURE_REASONS`; 0 valid), (samples,); None: all valid.
     failures: Optional[NDArray] = None
 
@@ -466,7 +485,7 @@ class UncertaintyResult:
         n = self.degree.size
         lo, hi = self.wilson
         s = self.spec
-        u = self.units
+        u = self.user_units
         r, t_ = u.factor("rate"), u.factor("time")
         ru, tu = (" 1/s", " s") if u.si else ("", "")
         spreads = sorted(set(s.spreads))
@@ -507,7 +526,7 @@ class UncertaintyResult:
 
     def to_json_dict(self) -> dict[str, Any]:
         """JSON-ready (uncertainty.json), in the scenario's units."""
-        u = self.units
+        u = self.user_units
         r, t_ = u.factor("rate"), u.factor("time")
         out: dict[str, Any] = {
             "scenario": self.scenario,
@@ -548,6 +567,49 @@ class UncertaintyResult:
                                   "nominal_tc": self.tc0 * t_, **quantiles(fin), "histogram": histogram(fin, 40),
                                   "below_nominal": float(np.mean(fin < self.tc0 * t_)) if fin.size else None}  # fmt: skip
         return out
+
+    def _unit_kinds(self) -> dict[str, str]:
+        return {"nominal_degree": "rate", "degree": "rate", "tc_crit": "time", "tc0": "time"}
+
+    def _summary(self) -> dict[str, Any]:
+        u = self.user_units
+        lo, hi = self.wilson
+        return {"scenario": self.scenario, "samples": int(self.degree.size), "valid": self.valid,
+                "probability": self.probability, "wilson_95": f"[{lo:.4g}, {hi:.4g}]",
+                "nominal_degree": self.nominal_degree * u.factor("rate"),
+                "median_degree": float(np.nanmedian(self.degree)) * u.factor("rate") if self.degree.size else None,
+                "stages": ",".join(self.stages), "complete": self.complete}  # fmt: skip
+
+    def to_pandas(self) -> Any:
+        """One row per sample: ``degree`` (the scenario's rate unit), ``failure`` code (0 valid) and,
+        where computed, ``tc_crit`` (its time unit)."""
+        import pandas
+
+        u = self.user_units
+        cols: dict[str, Any] = {"degree": self.degree * u.factor("rate")}
+        cols["failure"] = np.zeros(self.degree.size, dtype=np.int8) if self.failures is None else self.failures
+        if self.tc_crit is not None:
+            tc = np.full(self.degree.size, np.nan)
+            tc[: self.tc_crit.size] = self.tc_crit * u.factor("time")
+            cols["tc_crit"] = tc
+        return pandas.DataFrame(cols)
+
+    def plot(self, ax: Any = None) -> Any:
+        """A histogram of the samples' degree of stability (a matplotlib Figure)."""
+        from matplotlib.backends.backend_agg import FigureCanvasAgg
+        from matplotlib.figure import Figure
+
+        u = self.user_units
+        fig = Figure(figsize=(6.5, 4.0), layout="constrained")
+        FigureCanvasAgg(fig)
+        a = fig.add_subplot()
+        d = self.degree[np.isfinite(self.degree)] * u.factor("rate")
+        a.hist(d, bins=60, color="tab:blue", alpha=0.8)
+        a.axvline(0.0, color="tab:red", lw=1.0, ls="--")
+        a.set_xlabel(f"degree of stability [{u.unit('rate')}]")
+        a.set_ylabel("samples")
+        a.set_title(f"{self.scenario}: P(unstable) = {self.probability:.3g}")
+        return fig
 
 
 def check_nominal(base: Scenario, spec: UncertaintySpec) -> float:
@@ -593,7 +655,7 @@ def run_uncertainty(
                             failures=codes)  # fmt: skip
     stages = ["samples"]
     res.stages = stages
-    res.units = base.user_units
+    res.user_units = base.user_units
 
     def done(stage: str, t1: float) -> None:
         res.elapsed[stage] = time.perf_counter() - t1
