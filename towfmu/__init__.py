@@ -8,9 +8,12 @@ The API (each name is imported when first used, so ``import towfmu`` stays fast)
 
     import towfmu
 
-    run = towfmu.simulate("scenarios/unstable.json", stop_time=50)      # time series
-    lin = towfmu.linearize("scenarios/unstable.json", method="cosim")  # 8x8 Jacobian, eigenvalues
-    region = towfmu.stability_region("scenarios/studies/appendix_l.json")
+    run = towfmu.simulate("unstable", stop_time=50)             # time series; run["y1"], run.to_pandas()
+    lin = towfmu.linearize("unstable", loop="open")             # A, B, C, D; lin.to_control()
+    region = towfmu.stability_region("appendix_l")              # a bundled study spec by name
+
+Every result says its ``units``, has ``to_json_dict()``, ``to_pandas()``, a short repr, an HTML
+table in a notebook and (where natural) ``plot()``. The state orders: see :mod:`towfmu.api`.
 
 Layout (lower layers never import higher ones; checked by import-linter):
 
@@ -26,9 +29,52 @@ Layout (lower layers never import higher ones; checked by import-linter):
 from __future__ import annotations
 
 import importlib
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from towfmu._version import __version__
+
+if TYPE_CHECKING:  # the names, for type checkers (at run time each is imported when first used)
+    from towfmu.api import (
+        Session,
+        build_fmus,
+        clarke_coefficients,
+        design_autopilot,
+        export_ssp,
+        hopf_points,
+        limit_cycle,
+        linearize,
+        load_scenario,
+        load_study,
+        simulate,
+        stability_region,
+        stability_report,
+        sweep,
+        uncertainty,
+    )
+    from towfmu.errors import (
+        FieldError,
+        FmuMissingError,
+        ParameterError,
+        ScenarioError,
+        SimulationError,
+        TowfmuError,
+    )
+    from towfmu.linear.eigen import EigenAnalysis
+    from towfmu.linear.extract import LinearModel
+    from towfmu.linear.stability import StabilityReport
+    from towfmu.master.execution import SimulationResult
+    from towfmu.names import GAIN_NAMES, MASTER_NAMES, SIGNAL_NAMES, STATE_NAMES, STATE_ORDER
+    from towfmu.nonlinear.cycle import LimitCycleResult
+    from towfmu.nonlinear.normal_form import HopfPoint, HopfPoints
+    from towfmu.physics.clarke import CLARKE_SCATTER
+    from towfmu.physics.ships import SHIPS, ShipData
+    from towfmu.physics.units import Scale, Units
+    from towfmu.scenario import Scenario
+    from towfmu.studies.clarke_trust import clarke_probability
+    from towfmu.studies.design import DesignResult
+    from towfmu.studies.region import RegionResult
+    from towfmu.studies.sweep import SweepResult
+    from towfmu.studies.uncertainty import UncertaintyResult
 
 #: public name -> module it lives in
 _EXPORTS = {
@@ -49,6 +95,8 @@ _EXPORTS = {
             "build_fmus",
             "export_ssp",
             "clarke_coefficients",
+            "uncertainty",
+            "Session",
         )
     },
     # data and results
@@ -64,6 +112,9 @@ _EXPORTS = {
     "RegionResult": "towfmu.studies.region",
     "LimitCycleResult": "towfmu.nonlinear.cycle",
     "HopfPoint": "towfmu.nonlinear.normal_form",
+    "HopfPoints": "towfmu.nonlinear.normal_form",
+    "UncertaintyResult": "towfmu.studies.uncertainty",
+    "Units": "towfmu.physics.units",
     "Scale": "towfmu.physics.units",
     "CLARKE_SCATTER": "towfmu.physics.clarke",
     "clarke_probability": "towfmu.studies.clarke_trust",
@@ -82,7 +133,54 @@ _EXPORTS = {
     "FmuMissingError": "towfmu.errors",
 }
 
-__all__ = ["__version__", *_EXPORTS]
+__all__ = [
+    "__version__",
+    "CLARKE_SCATTER",
+    "DesignResult",
+    "EigenAnalysis",
+    "FieldError",
+    "FmuMissingError",
+    "GAIN_NAMES",
+    "HopfPoint",
+    "HopfPoints",
+    "LimitCycleResult",
+    "LinearModel",
+    "MASTER_NAMES",
+    "ParameterError",
+    "RegionResult",
+    "SHIPS",
+    "SIGNAL_NAMES",
+    "STATE_NAMES",
+    "STATE_ORDER",
+    "Scale",
+    "Scenario",
+    "ScenarioError",
+    "Session",
+    "ShipData",
+    "SimulationError",
+    "SimulationResult",
+    "StabilityReport",
+    "SweepResult",
+    "TowfmuError",
+    "UncertaintyResult",
+    "Units",
+    "build_fmus",
+    "clarke_coefficients",
+    "clarke_probability",
+    "design_autopilot",
+    "export_ssp",
+    "hopf_points",
+    "limit_cycle",
+    "linearize",
+    "load_scenario",
+    "load_study",
+    "simulate",
+    "stability_region",
+    "stability_report",
+    "sweep",
+    "uncertainty",
+]
+assert sorted(__all__[1:]) == sorted(_EXPORTS), "__all__ and _EXPORTS name the same things"
 
 
 def __getattr__(name: str) -> Any:

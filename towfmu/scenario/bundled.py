@@ -18,10 +18,13 @@ from towfmu.errors import ScenarioError
 
 __all__ = [
     "BUNDLED_SCENARIOS_DIR",
+    "BUNDLED_DESIGNS_DIR",
     "BUNDLED_SPECS_DIR",
+    "bundled_designs",
     "bundled_scenarios",
     "bundled_specs",
     "resolve_scenario_path",
+    "resolve_design_path",
     "resolve_spec_path",
 ]
 
@@ -29,6 +32,8 @@ __all__ = [
 BUNDLED_SCENARIOS_DIR = Path(__file__).resolve().parents[1] / "data" / "scenarios"
 #: The bundled study specs (package data).
 BUNDLED_SPECS_DIR = BUNDLED_SCENARIOS_DIR / "studies"
+#: The bundled autopilot design specs (package data).
+BUNDLED_DESIGNS_DIR = BUNDLED_SCENARIOS_DIR / "design"
 
 
 def bundled_scenarios() -> dict[str, Path]:
@@ -39,6 +44,11 @@ def bundled_scenarios() -> dict[str, Path]:
 def bundled_specs() -> dict[str, Path]:
     """The bundled study specs (sweeps, regions), name -> file, sorted by name."""
     return {p.stem: p for p in sorted(BUNDLED_SPECS_DIR.glob("*.json"))}
+
+
+def bundled_designs() -> dict[str, Path]:
+    """The bundled autopilot design specs, name -> file, sorted by name."""
+    return {p.stem: p for p in sorted(BUNDLED_DESIGNS_DIR.glob("*.json"))}
 
 
 def _is_bare_name(ref: str) -> bool:
@@ -68,3 +78,8 @@ def resolve_scenario_path(ref: str | Path) -> Path:
 def resolve_spec_path(ref: str | Path) -> Path:
     """As :func:`resolve_scenario_path`, for study specs (``"appendix_i"`` -> the bundled spec)."""
     return _resolve(ref, bundled_specs(), "study spec")
+
+
+def resolve_design_path(ref: str | Path) -> Path:
+    """As :func:`resolve_scenario_path`, for design specs (``"unstable_tc12"`` -> the bundled spec)."""
+    return _resolve(ref, bundled_designs(), "design spec")

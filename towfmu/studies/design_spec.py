@@ -364,6 +364,9 @@ def parse_design_spec(data: Any, origin: str = "<dict>", base_dir: Optional[Path
 
 
 def load_design_spec(path: Union[str, Path]) -> DesignSpec:
-    """Read and validate a design spec file; raises ScenarioError."""
-    p = Path(path)
+    """Read and validate a design spec file, or the bundled spec of a bare name (``"unstable_tc12"``);
+    raises ScenarioError."""
+    from towfmu.scenario.bundled import resolve_design_path
+
+    p = resolve_design_path(path)
     return parse_design_spec(read_scenario_json(p), origin=str(p), base_dir=p.parent)

@@ -24,7 +24,7 @@ from abc import ABC, abstractmethod
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from types import TracebackType
-from typing import Any, Optional, TextIO, TypeVar
+from typing import Any, Optional, TextIO, TypeVar, Union
 
 import towfmu.interrupts as interrupts
 from towfmu.errors import ClusterLost, Interrupted, MissingDependencyError
@@ -32,9 +32,33 @@ from towfmu.errors import ClusterLost, Interrupted, MissingDependencyError
 __all__ = ["DaskExecutor", "Executor", "InlineExecutor", "ProcessExecutor", "make_executor"]
 
 R = TypeVar("R")
+#: What ``progress`` may be: a bar when on a terminal (True), none (False), a bar always ("always"), or
+#: a callable ``fn(done, total)`` called after each task.
+ProgressLike = Union[bool, str, Callable[[int, int], Any]]
 
 
-def _bar(total: int, desc: str, enabled: bool, stream: Optional[TextIO]) -> Any:
+class _CallbackBar:
+    """A progress "bar" that calls ``fn(done, total)`` after each task (the API's ``progress=callable``)."""
+
+    def __init__(self, total: int, fn: Callable[[int, int], Any]) -> None:
+        self.total, self.fn, self.n = total, fn, 0
+
+    def __enter__(self) -> _CallbackBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def update(self, n: int = 1) -> None:
+        self.n += n
+        self.fn(self.n, self.total)
+
+
+def _bar(total: int, desc: str, enabled: Any, stream: Optional[TextIO]) -> Any:
+    """A tqdm bar on ``stream`` (default stderr) when ``enabled`` and it is a terminal (or always, for
+    ``enabled == "always"``, the API's ``progress=True``); a callable ``enabled`` is called instead."""
+    if callable(enabled):
+        return _CallbackBar(total, enabled)
     from tqdm import tqdm
 
     class _Bar(tqdm):  # no monitor thread: a live thread would make forking the pool unsafe
@@ -42,7 +66,8 @@ def _bar(total: int, desc: str, enabled: bool, stream: Optional[TextIO]) -> Any:
 
     out = stream if stream is not None else sys.stderr
     tty = bool(getattr(out, "isatty", lambda: False)())
-    return _Bar(total=total, desc=desc, file=out, disable=not (enabled and tty), leave=False, unit="task",
+    show = enabled == "always" or (bool(enabled) and tty)
+    return _Bar(total=total, desc=desc, file=out, disable=not show, leave=False, unit="task",
                 mininterval=0.2)  # fmt: skip
 
 
@@ -64,7 +89,7 @@ class Executor(ABC):
     #: A short description for reports ("inline", "2 local processes", "dask tcp://...").
     description = "executor"
 
-    def __init__(self, progress: bool = True, stream: Optional[TextIO] = None) -> None:
+    def __init__(self, progress: ProgressLike = True, stream: Optional[TextIO] = None) -> None:
         self.progress = progress
         self.stream = stream
 
@@ -120,7 +145,9 @@ class ProcessExecutor(Executor):
     inline, with no pool at all.
     """
 
-    def __init__(self, workers: Optional[int] = None, progress: bool = True, stream: Optional[TextIO] = None) -> None:
+    def __init__(
+        self, workers: Optional[int] = None, progress: ProgressLike = True, stream: Optional[TextIO] = None
+    ) -> None:
         super().__init__(progress, stream)
         self.workers = max(1, int(workers if workers is not None else (os.cpu_count() or 1)))
         self._pool: Optional[ProcessPoolExecutor] = None
@@ -169,7 +196,7 @@ class ProcessExecutor(Executor):
 class DaskExecutor(Executor):
     """Tasks on a ``dask.distributed`` cluster: ``address`` ("tcp://host:8786") or a ``Client``."""
 
-    def __init__(self, address: Any, progress: bool = True, stream: Optional[TextIO] = None) -> None:
+    def __init__(self, address: Any, progress: ProgressLike = True, stream: Optional[TextIO] = None) -> None:
         super().__init__(progress, stream)
         try:
             from distributed import Client
@@ -228,7 +255,7 @@ class DaskExecutor(Executor):
                 self.client.close()
 
 
-def make_executor(workers: Optional[int] = None, dask: Any = None, progress: bool = True,
+def make_executor(workers: Optional[int] = None, dask: Any = None, progress: ProgressLike = True,
                   stream: Optional[TextIO] = None) -> Executor:  # fmt: skip
     """The executor the command-line options ask for: Dask if ``dask`` (an address or a Client) is
     given, else a local pool of ``workers`` processes (1: inline)."""

@@ -323,6 +323,10 @@ def base_scenario_dict(value: Any, base_dir: Optional[Path]) -> tuple[dict, str]
         path = Path(value)
         if not path.is_absolute() and base_dir is not None:
             path = base_dir / path
+        if not path.is_file() and Path(value).name == value and not Path(value).suffix:
+            from towfmu.scenario.bundled import bundled_scenarios
+
+            path = bundled_scenarios().get(value, path)  # a bare name: the bundled scenario ("unstable")
         try:
             data = read_scenario_json(path)
         except ScenarioError as exc:
