@@ -1,0 +1,258 @@
+"""The Python API as scientists expect it (issue 23): self-describing results, python-control
+interop, every command in the API, validation, doctested examples."""
+
+from __future__ import annotations
+
+import doctest
+import json
+import math
+
+import numpy as np
+import pytest
+
+import towfmu
+from towfmu.errors import ScenarioError
+from towfmu.linear.state_space import feedback_row
+from towfmu.presentation.result_view import MAX_REPR, ResultView
+
+# --------------------------------------------------------------------------- python-control
+
+
+def test_open_loop_closed_in_python_control_recovers_the_closed_loop() -> None:
+    """Closing loop="open" with the scenario's gains in python-control gives loop="closed"'s
+    eigenvalues: exactly for the closed form, to the extractor's accuracy for the co-simulation."""
+    control = pytest.importorskip("control")
+    sc = towfmu.load_scenario("unstable")
+    k = feedback_row(sc)
+    for method, tol in (("analytic", 1e-12), ("cosim", 1e-9)):
+        op = towfmu.linearize(sc, method=method, loop="open")
+        closed = towfmu.linearize(sc, method=method)
+        sys = op.to_control()
+        assert list(sys.state_labels) == list(towfmu.STATE_ORDER) and list(sys.input_labels) == ["delta"]
+        assert np.array_equal(op.C, np.eye(8)) and np.array_equal(op.D, np.zeros((8, 1)))
+        loop = control.feedback(sys, k)  # u = -k y, y = x
+        got = np.sort_complex(np.linalg.eigvals(loop.A))
+        want = np.sort_complex(closed.eigenvalues)
+        assert np.max(np.abs(got - want)) < tol, method
+    # the co-simulation's rudder column (the FMUs perturbed) is the closed form's (C1v, C1r)
+    b_cosim = towfmu.linearize(sc, loop="open").B
+    b_form = towfmu.linearize(sc, method="analytic", loop="open").B
+    assert np.max(np.abs(b_cosim - b_form)) < 1e-8 * np.max(np.abs(b_form))
+    assert b_form[towfmu.STATE_ORDER.index("v1"), 0] != 0.0 and b_form[0, 0] == 0.0  # the trailing ship: none
+
+
+def test_closed_loop_model_has_no_input_and_named_states() -> None:
+    pytest.importorskip("control")
+    lin = towfmu.linearize("unstable", method="analytic")
+    sys = lin.to_control()
+    assert lin.B.shape == (8, 0) and sys.ninputs == 0 and sys.nstates == 8
+    assert np.allclose(np.sort_complex(sys.poles()), np.sort_complex(lin.eigenvalues), rtol=0, atol=1e-12)
+
+
+# --------------------------------------------------------------------------- self-describing results
+
+
+@pytest.fixture(scope="module")
+def results() -> dict[str, ResultView]:
+    """One of each result (quick cases)."""
+    out: dict[str, ResultView] = {
+        "simulation": towfmu.simulate("unstable", stop_time=2),
+        "linear": towfmu.linearize("unstable", method="analytic", loop="open"),
+        "stability": towfmu.stability_report("unstable", method="analytic", margins=False),
+        "sweep": towfmu.sweep({"base": "unstable", "vary": {"parameter": "tc", "values": [0.5, 1.0, 2.0]}}),
+        "region": towfmu.stability_region(
+            {
+                "base": "unstable",
+                "x": {"parameter": "length", "values": [1.0, 2.0]},
+                "y": {"parameter": "tc", "start": 0.2, "stop": 4.0, "step": 0.2},
+            },
+            workers=1,
+        ),  # fmt: skip
+        "hopf": towfmu.hopf_points("unstable"),
+        "uncertainty": towfmu.uncertainty("stable", spread=0.1, samples=300, tc_samples=0, seed=3),
+        "limit_cycle": towfmu.limit_cycle("stable", engine="reference", max_time=150, hopf=False),
+    }
+    return out
+
+
+KINDS = ["simulation", "linear", "stability", "sweep", "region", "hopf", "uncertainty", "limit_cycle"]
+
+
+@pytest.mark.parametrize("kind", KINDS)
+def test_every_result_describes_itself(results: dict[str, ResultView], kind: str) -> None:
+    r = results[kind]
+    assert isinstance(r, ResultView)
+    assert len(repr(r)) <= MAX_REPR and type(r).__name__ in repr(r)
+    html = r._repr_html_()
+    assert html.startswith("<table") and "<tr>" in html
+    units = r.units
+    assert units and all(isinstance(v, str) for v in units.values())
+    text = json.dumps(r.to_json_dict())  # plain JSON types all the way down
+    assert json.loads(text)
+    df = r.to_pandas()
+    assert len(df) >= 1
+    assert r == r and not (r != r)
+    with pytest.raises(TypeError):
+        hash(r)
+
+
+def test_units_follow_the_scenario_and_the_one_table() -> None:
+    """The same tow nondimensional and in SI: the units differ as KINDS says, the numbers agree."""
+    from towfmu.physics.units import KINDS
+
+    nd = towfmu.simulate("unstable", stop_time=1)
+    assert nd.units["time"] == KINDS["time"].nondimensional_unit and nd.units["y1"] == "L"
+    si = towfmu.simulate("mariner_tow", stop_time=5)
+    assert si.units["time"] == "s" and si.units["y1"] == "m" and si.units["r1"] == "rad/s"
+    lin = towfmu.linearize("mariner_tow", method="analytic")
+    assert lin.units["degree_of_stability"] == "U/L" and lin.units["degree_of_stability_user"] == "1/s"
+    d = lin.to_json_dict()
+    assert math.isclose(d["degree_of_stability_per_second"], lin.degree_of_stability * lin.user_units.factor("rate"))
+
+
+def test_simulation_mapping_access_and_equality() -> None:
+    a = towfmu.simulate("unstable", stop_time=1)
+    b = towfmu.simulate("unstable", stop_time=1)
+    assert a["time"] is a.time and a["y1"] is a.signals["y1"] and a.keys()[0] == "time"
+    with pytest.raises(KeyError):
+        a["y3"]
+    b.wall_time = a.wall_time
+    assert a == b  # arrays compared element by element
+    b.signals["y1"] = b.signals["y1"].copy()
+    b.signals["y1"][-1] += 1e-9
+    assert a != b
+    df = a.to_pandas()
+    assert list(df.columns) == ["time", *towfmu.SIGNAL_NAMES] and np.array_equal(df["y1"].to_numpy(), a["y1"])
+    with pytest.raises(TypeError):
+        json.dumps(a)  # the docs say: json.dumps(run.to_json_dict())
+
+
+@pytest.mark.parametrize("kind", ["simulation", "linear", "stability", "sweep", "region", "uncertainty"])
+def test_plot_returns_a_figure(results: dict[str, ResultView], kind: str) -> None:
+    from matplotlib.figure import Figure
+
+    fig = results[kind].plot()
+    assert isinstance(fig, Figure) and fig.axes
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
+
+
+def test_sweep_to_pandas_matches_the_arrays(results: dict[str, ResultView]) -> None:
+    s = results["sweep"]
+    df = s.to_pandas()
+    assert np.array_equal(df["degree"].to_numpy(), s.degree.ravel()) and list(df["tc"]) == [0.5, 1.0, 2.0]
+
+
+def test_hopf_points_is_still_a_list(results: dict[str, ResultView]) -> None:
+    h = results["hopf"]
+    assert isinstance(h, list) and h == list(h) and h[0].kind == "subcritical"
+    assert h.to_pandas()["tc"].iloc[0] == h[0].tc
+
+
+# --------------------------------------------------------------------------- the API covers every command
+
+
+def test_bundled_names_everywhere(tmp_path) -> None:
+    spec = towfmu.load_study("appendix_i")
+    assert spec.kind == "sweep"
+    s = towfmu.load_study({"base": "unstable", "vary": {"parameter": "tc", "values": [1.0]}})
+    assert s.base.towline.tension == towfmu.load_scenario("unstable").towline.tension
+    from towfmu.studies.design_spec import load_design_spec
+
+    assert load_design_spec("unstable_tc12").name == "unstable_tc12"
+
+
+def test_progress_true_false_callable() -> None:
+    seen: list[tuple[float, float]] = []
+    towfmu.simulate("unstable", stop_time=1, progress=lambda d, t: seen.append((d, t)))
+    assert seen and seen[-1][0] == pytest.approx(seen[-1][1])
+    towfmu.simulate("unstable", stop_time=1, progress=True)
+    done: list[tuple[int, int]] = []
+    towfmu.sweep({"base": "unstable", "vary": {"parameter": "tc", "values": [1.0, 2.0]}}, workers=1,
+                 progress=lambda d, t: done.append((d, t)))  # fmt: skip
+    assert done and done[-1][0] == done[-1][1]
+    with pytest.raises(ScenarioError, match="progress"):
+        towfmu.simulate("unstable", stop_time=1, progress="yes")  # type: ignore[arg-type]
+
+
+def test_session_reuses_the_instances() -> None:
+    with towfmu.Session() as s:
+        a = s.simulate("unstable", stop_time=1)
+        b = s.simulate("unstable", stop_time=1, tension=0.02)
+        c = s.simulate("unstable", stop_time=1)
+        lin1 = s.linearize("unstable")
+        lin2 = s.linearize("unstable", tension=0.02)
+        assert len(s) == 2  # one Execution, one Linearizer
+    ref = towfmu.simulate("unstable", stop_time=1)
+    assert np.array_equal(a["y1"], ref["y1"]) and np.array_equal(c["y1"], ref["y1"])
+    assert np.array_equal(b["y1"], towfmu.simulate("unstable", stop_time=1, tension=0.02)["y1"])
+    assert np.allclose(lin2.A, towfmu.linearize("unstable", tension=0.02).A, rtol=0, atol=1e-12)
+    assert lin1 != lin2
+    assert len(s) == 0
+
+
+# --------------------------------------------------------------------------- validation
+
+
+@pytest.mark.parametrize("workers", [0, -1, 1.5, True])
+def test_workers_must_be_at_least_one(workers: object) -> None:
+    spec = {"base": "unstable", "vary": {"parameter": "tc", "values": [1.0]}}
+    with pytest.raises(ScenarioError, match="workers: must be a whole number >= 1"):
+        towfmu.sweep(spec, workers=workers)  # type: ignore[arg-type]
+    with pytest.raises(ScenarioError, match="workers"):
+        towfmu.uncertainty("stable", samples=10, workers=workers)  # type: ignore[arg-type]
+
+
+def test_unknown_override_did_you_mean() -> None:
+    with pytest.raises(ScenarioError, match="did you mean 'tension'"):
+        towfmu.simulate("unstable", tensoin=0.01)
+    with pytest.raises(ScenarioError, match="did you mean 'max_time'"):
+        towfmu.limit_cycle("stable", max_tme=10)
+    with pytest.raises(ScenarioError, match="did you mean 'analytic'"):
+        towfmu.linearize("unstable", method="analytc")
+
+
+@pytest.mark.parametrize("override", [{"y1": 0.05}, {"stop_time": 5.0}, {"rudder_limit": 0.1}, {"master": "jacobi"}])
+def test_ignored_overrides_are_refused(override: dict[str, object]) -> None:
+    with pytest.raises(ScenarioError, match="would ignore"):
+        towfmu.linearize("unstable", method="analytic", **override)
+    with pytest.raises(ScenarioError, match="would ignore"):
+        towfmu.stability_report("unstable", method="analytic", margins=False, **override)
+
+
+# --------------------------------------------------------------------------- docstrings
+
+
+def test_every_public_name_has_a_docstring() -> None:
+    import inspect
+
+    for name in towfmu.__all__:
+        obj = getattr(towfmu, name)
+        if inspect.isfunction(obj) or inspect.isclass(obj):
+            assert inspect.getdoc(obj), name
+    for name in (
+        "simulate",
+        "linearize",
+        "stability_report",
+        "sweep",
+        "stability_region",
+        "design_autopilot",
+        "uncertainty",
+        "limit_cycle",
+        "hopf_points",
+        "load_scenario",
+        "load_study",
+        "export_ssp",
+    ):
+        doc = inspect.getdoc(getattr(towfmu, name)) or ""
+        for section in ("Parameters", "Returns", "Raises", "Examples"):
+            assert f"\n{section}\n" in doc, (name, section)
+
+
+def test_examples_run_as_doctests() -> None:
+    import towfmu.api
+
+    result = doctest.testmod(towfmu.api, extraglobs={"towfmu": towfmu},
+                             optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)  # fmt: skip
+    assert result.attempted >= 30 and result.failed == 0
