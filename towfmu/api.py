@@ -148,7 +148,7 @@ def _path(p: Optional[PathLike]) -> Optional[Path]:
     return None if p is None else Path(p)
 
 
-def _progress_callback(progress: Progress, desc: str) -> tuple[Optional[Callable[[float, float], object]], Any]:
+def _progress_callback(progress: Progress, desc: str) -> tuple[Optional[Callable[[float, float], None]], Any]:
     """(callback for the master's ``progress(t_done, t_stop)``, a bar to close or None)."""
     if progress is False or progress is None:
         return None, None
@@ -163,7 +163,12 @@ def _progress_callback(progress: Progress, desc: str) -> tuple[Optional[Callable
 
         return update, bar
     if callable(progress):
-        return progress, None
+        fn = progress
+
+        def call(done: float, total: float) -> None:
+            fn(done, total)
+
+        return call, None
     raise ScenarioError("progress", f"must be True, False or a callable fn(done, total), got {progress!r}")
 
 
@@ -291,7 +296,9 @@ def load_scenario(source: ScenarioLike, **overrides: Any) -> Scenario:
         from towfmu.scenario import load_scenario as _load
         from towfmu.scenario import resolve_scenario_path
 
-        path = resolve_scenario_path(source)  # a bare name ("unstable"): the bundled scenario
+        path = resolve_scenario_path(
+            Path(source) if not isinstance(source, str) else source
+        )  # a bare name ("unstable"): the bundled scenario
         if not overrides:
             return _load(path)
         data, origin = read_scenario_json(path), str(path)
@@ -601,7 +608,7 @@ def load_study(spec: SpecLike, kind: Optional[str] = None) -> Union[SweepSpec, R
             raise ScenarioError("study", f"expected a {kind} spec, got a {spec.kind} spec")
         return spec
     if isinstance(spec, (str, os.PathLike)):
-        return load_spec(spec, kind=kind)
+        return load_spec(Path(spec) if not isinstance(spec, str) else spec, kind=kind)
     if isinstance(spec, Mapping):
         return parse_spec(dict(spec), origin="<dict>", kind=kind, base_dir=Path.cwd())
     raise ScenarioError("spec", f"expected a study spec, a path or a dict, got {type(spec).__name__}")
@@ -761,7 +768,7 @@ def design_autopilot(
     elif isinstance(spec, Mapping):
         s = parse_design_spec(spec, base_dir=Path.cwd())
     elif isinstance(spec, (str, os.PathLike)):
-        s = load_design_spec(spec)
+        s = load_design_spec(Path(spec) if not isinstance(spec, str) else spec)
     else:
         raise ScenarioError("spec", f"expected a design spec, a path or a dict, got {type(spec).__name__}")
     callback, bar = _progress_callback(progress, f"design {s.name}")
@@ -777,7 +784,7 @@ def design_autopilot(
     if write_to is not None:
         from towfmu.studies.design_output import write_design
 
-        write_design(result, write_to)
+        write_design(result, Path(write_to))
     return result
 
 
@@ -860,7 +867,10 @@ def uncertainty(
             raise ScenarioError("spec", "give the spread, samples, ... in the spec object, or pass a dict")
         s = spec
     else:
-        s = load_uncertainty_spec(spec if spec is not None else {}, **overrides)
+        source: Union[str, Path, Mapping[str, Any]] = (
+            {} if spec is None else spec if isinstance(spec, (str, Mapping)) else Path(spec)
+        )
+        s = load_uncertainty_spec(source, **overrides)
     if sobol is not None and (sobol < 1 or sobol & (sobol - 1)):
         raise ScenarioError("sobol", f"must be a power of 2, got {sobol}")
     check_nominal(sc, s)

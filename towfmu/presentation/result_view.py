@@ -133,7 +133,8 @@ class ResultView:
         """The result as a :class:`pandas.DataFrame` in the scenario's units (pandas is the optional
         extra ``pandas``); by default :meth:`to_json_dict` flattened to one row."""
         pd = _pandas()
-        return pd.json_normalize(self.to_json_dict(), max_level=1)
+        frame: pandas.DataFrame = pd.json_normalize(self.to_json_dict(), max_level=1)
+        return frame
 
     def plot(self, ax: Any = None) -> Figure:
         """A figure of the result (matplotlib); NotImplementedError where there is no natural one."""
