@@ -12,14 +12,9 @@ series are in the scenario's units; every other result holds the model's nondime
 presents them in the scenario's units through ``to_json_dict()``, ``to_pandas()`` and ``format()``;
 each result's ``units`` names the unit of each field (:mod:`towfmu.presentation.result_view`).
 
-State orders (the one statement; :mod:`towfmu.names` defines them):
-
-- :data:`towfmu.names.STATE_NAMES` = (y1, y2, psi1, psi2, v1, v2, r1, r2): how a user gives and reads
-  the states (a scenario's ``initial`` block, a simulation's ``signals``, the CSV columns);
-- :data:`towfmu.names.STATE_ORDER` = (v2, r2, v1, r1, y2, y1, psi2, psi1): the rows and columns of
-  every 8x8 matrix of the pair (the thesis' Appendix H; :class:`~towfmu.linear.extract.LinearModel`,
-  ``to_control()``);
-- :func:`towfmu.names.chain_state_order` = (psi1, v1, r1, y1, psi2, ...): a chain of N ships, ship by ship.
+State orders: :data:`towfmu.names.STATE_NAMES` (y1, y2, psi1, ...) for time series and initial
+conditions, :data:`towfmu.names.STATE_ORDER` (v2, r2, v1, ...) for every 8x8 matrix; see
+:mod:`towfmu.names`, the one statement of both (and of a chain's order).
 
 Subscript 1 is the leading (towing) ship, 2 the trailing one.
 

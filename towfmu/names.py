@@ -3,6 +3,17 @@
 Subscript 1 is the leading (towing) ship, 2 the trailing (towed) one. The physics package does not
 import this module (it is bundled, standard library only, into the FMUs); its FMU variables are the
 per-hull names ``v, r, psi, y``.
+
+The state orders (this is the one statement; every other docstring refers here):
+
+- :data:`STATE_NAMES` = (y1, y2, psi1, psi2, v1, v2, r1, r2): the states as a user gives and reads
+  them, for time series and initial conditions (a scenario's ``initial`` block, a simulation's
+  ``signals`` and ``run["y1"]``, the CSV columns);
+- :data:`STATE_ORDER` = (v2, r2, v1, r1, y2, y1, psi2, psi1): the rows and columns of the pair's 8x8
+  matrix, the thesis' (Appendix H; the extractor's Jacobian, ``LinearModel.A``/``B``,
+  ``to_control()``'s states, the monolithic reference ODE);
+- :func:`chain_state_order` = (psi1, v1, r1, y1, psi2, ..., yN): a chain of N ships, ship by ship
+  (:func:`chain_to_pair_permutation` maps it to :data:`STATE_ORDER` for N = 2).
 """
 
 from __future__ import annotations

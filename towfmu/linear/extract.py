@@ -214,6 +214,7 @@ class LinearModel(ResultView):
     # -- the result protocol ---------------------------------------------------------------
     def _unit_kinds(self) -> Dict[str, str]:
         return {"jacobian": "model:rate", "eigenvalues": "model:rate", "degree_of_stability": "model:rate",
+                "critical_eigenvalue": "model:rate",
                 "degree_of_stability_user": "rate", "wall_time": "literal:s"}  # fmt: skip
 
     def _summary(self) -> Dict[str, object]:

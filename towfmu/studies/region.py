@@ -147,7 +147,8 @@ class RegionResult(ResultView):
                 "elapsed": "literal:s"}  # fmt: skip
 
     def _summary(self) -> dict[str, Any]:
-        counts = {st: int(np.sum(self.status == st)) for st in ("crossing", "stable throughout", "unstable throughout")}
+        counts = {f"points_{st.replace(' ', '_')}": int(np.sum(self.status == st))
+                  for st in ("stable throughout", "unstable throughout")}  # fmt: skip
         return {"name": self.spec.name, "scanned": self.y_name, "over": ", ".join(self.outer_names),
                 "points": len(self.outer_values), "crossings": int(self.value.size), **counts,
                 "method": self.method, "root": self.root, "elapsed": self.elapsed}  # fmt: skip

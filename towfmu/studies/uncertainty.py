@@ -569,7 +569,7 @@ class UncertaintyResult(ResultView):
         return out
 
     def _unit_kinds(self) -> dict[str, str]:
-        return {"nominal_degree": "rate", "degree": "rate", "tc_crit": "time", "tc0": "time"}
+        return {"nominal_degree": "rate", "median_degree": "rate", "degree": "rate", "tc_crit": "time", "tc0": "time"}
 
     def _summary(self) -> dict[str, Any]:
         u = self.user_units
