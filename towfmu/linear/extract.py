@@ -269,7 +269,7 @@ class LinearModel(ResultView):
                 for m in self.analysis.modes]  # fmt: skip
         return pandas.DataFrame(rows)
 
-    def plot(self, ax: object = None) -> Figure:
+    def plot(self) -> Figure:
         """The eigenvalues in the complex plane [per L/U] (a matplotlib Figure)."""
         from towfmu.presentation.figures import eigenvalue_figure
 

@@ -10,7 +10,7 @@ import json
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 
@@ -20,6 +20,10 @@ from towfmu.linear.eigen import EigenAnalysis, eigen_analysis
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, Scale, Units
 from towfmu.presentation.result_view import ResultView
 from towfmu.scenario import Scenario
+
+if TYPE_CHECKING:
+    import pandas
+    from matplotlib.figure import Figure
 
 LINEARIZE_CHOICES = ("cosim", "analytic", "both")
 
@@ -104,7 +108,7 @@ class StabilityReport(ResultView):
         out["margins"] = self.margins is not None
         return out
 
-    def to_pandas(self) -> Any:
+    def to_pandas(self) -> pandas.DataFrame:
         """One row per eigenvalue of the verdict's Jacobian (``real``, ``imag`` [per L/U], ...)."""
         import pandas
 
@@ -113,7 +117,7 @@ class StabilityReport(ResultView):
                 for m in self.analysis.modes]  # fmt: skip
         return pandas.DataFrame(rows)
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self) -> Figure:
         """The eigenvalues in the complex plane [per L/U] (a matplotlib Figure)."""
         from towfmu.presentation.figures import eigenvalue_figure
 

@@ -128,7 +128,7 @@ class SimulationResult(ResultView):
 
         return pandas.DataFrame({"time": self.time, **{n: self.signals[n] for n in self.signals}})
 
-    def plot(self, ax: object = None) -> Figure:
+    def plot(self) -> Figure:
         """The offsets, rudder angle, towline angle and leading heading against time (a matplotlib
         Figure of four axes; angles drawn in degrees)."""
         from towfmu.presentation.figures import simulation_figure

@@ -8,7 +8,7 @@ import time as _time
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 from numpy.typing import NDArray
@@ -30,6 +30,9 @@ from towfmu.nonlinear.normal_form import HopfPoint, LinearPrediction, linear_pre
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 from towfmu.presentation.result_view import ResultView
 from towfmu.scenario import Scenario
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 #: The perturbations' gap must shrink below this factor (stable) or grow above its inverse (unstable).
 CHECK_RATIO = 0.9
@@ -92,7 +95,7 @@ class LimitCycleResult(ResultView):
 
         return limit_cycle_json(self, self.user_units)
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self) -> Figure:
         """The whole run's time series (:meth:`SimulationResult.plot`); needs ``keep_result``."""
         if self.result is None:
             raise ValueError("the result was not kept (limit_cycle(..., keep_result=True))")

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 from numpy.typing import NDArray
@@ -17,6 +17,9 @@ from towfmu.presentation.result_view import ResultView, equal_values
 from towfmu.scenario import Controller, Scenario
 from towfmu.studies.crossing import crossings
 from towfmu.studies.parameters import AnalyticModel
+
+if TYPE_CHECKING:
+    import pandas
 
 # --------------------------------------------------------------------------- linear and normal form
 
@@ -240,7 +243,7 @@ class HopfPoints(ResultView, list):  # type: ignore[misc]
         return {"scenario": self.scenario, "tc_range": [x * t for x in self.tc_range], "points": self._rows(),
                 "units": self.units}  # fmt: skip
 
-    def to_pandas(self) -> Any:
+    def to_pandas(self) -> pandas.DataFrame:
         """One row per Hopf point."""
         import pandas
 

@@ -136,7 +136,7 @@ class ResultView:
         frame: pandas.DataFrame = pd.json_normalize(self.to_json_dict(), max_level=1)
         return frame
 
-    def plot(self, ax: Any = None) -> Figure:
+    def plot(self) -> Figure:
         """A figure of the result (matplotlib); NotImplementedError where there is no natural one."""
         raise NotImplementedError(f"{type(self).__name__} has no natural figure")
 

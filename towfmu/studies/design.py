@@ -21,7 +21,7 @@ import math
 import time
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -36,6 +36,9 @@ from towfmu.names import GAIN_NAMES, STATE_ORDER
 from towfmu.physics.units import GAIN_KINDS, Units
 from towfmu.presentation.result_view import ResultView
 from towfmu.studies.design_spec import ENVELOPE_PARAMETERS, DesignSpec
+
+if TYPE_CHECKING:
+    import pandas
 
 __all__ = [
     "LEADING_MARGIN",
@@ -223,7 +226,7 @@ class DesignResult(ResultView):
 
         return design_json(self)
 
-    def to_pandas(self) -> Any:
+    def to_pandas(self) -> pandas.DataFrame:
         """One row per gain set: the design, pole placement and the best pole placement, with the
         worst degree of stability [per L/U] and the peak rudder angle [rad] (gains in the base's units)."""
         import pandas

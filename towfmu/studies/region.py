@@ -34,7 +34,7 @@ import time
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 from numpy.typing import NDArray
@@ -52,6 +52,10 @@ from towfmu.studies.spec import (
     RegionSpec,
     parse_spec,
 )
+
+if TYPE_CHECKING:
+    import pandas
+    from matplotlib.figure import Figure
 
 #: The status of an outer point that an interrupt left undone.
 NOT_COMPUTED = "not computed (interrupted)"
@@ -172,7 +176,7 @@ class RegionResult(ResultView):
                          "critical_frequency": float(self.frequency[c]) * fr})  # fmt: skip
         return rows
 
-    def to_pandas(self) -> Any:
+    def to_pandas(self) -> pandas.DataFrame:
         """One row per crossing: the outer point's parameters, ``<y>_crit``, ``direction`` (+1
         stable->unstable) and ``critical_frequency`` (the base scenario's units)."""
         import pandas
@@ -180,7 +184,7 @@ class RegionResult(ResultView):
         cols = [*self.outer_names, f"{self.y_name}_crit", "direction", "critical_frequency"]
         return pandas.DataFrame(self._crossing_rows(), columns=cols)
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self) -> Figure:
         """The region's figure (the one ``towfmu region`` writes; a matplotlib Figure)."""
         from towfmu.studies.plots import region_figure
 

@@ -14,7 +14,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Optional, Union
+from typing import TYPE_CHECKING, Any, Optional, Union
 
 import numpy as np
 from numpy.typing import NDArray
@@ -27,6 +27,10 @@ from towfmu.studies.parameters import ModelSpec, get_model
 from towfmu.studies.spec import (
     SweepSpec,
 )
+
+if TYPE_CHECKING:
+    import pandas
+    from matplotlib.figure import Figure
 
 __all__ = ["CHUNK_POINTS", "SweepResult", "run_sweep", "sweep_task"]
 
@@ -93,7 +97,7 @@ class SweepResult(ResultView):
 
         return sweep_summary(self)
 
-    def to_pandas(self) -> Any:
+    def to_pandas(self) -> pandas.DataFrame:
         """One row per point: the series parameters, the varied one, ``degree`` and ``frequency``
         (the base scenario's units)."""
         import pandas
@@ -108,7 +112,7 @@ class SweepResult(ResultView):
                              "frequency": float(self.frequency[c, j]) * fr})  # fmt: skip
         return pandas.DataFrame(rows)
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self) -> Figure:
         """The degree of stability against the varied parameter, one curve per combination (the
         figure ``towfmu sweep`` writes; a matplotlib Figure)."""
         from towfmu.studies.plots import sweep_figure

@@ -37,7 +37,7 @@ import json
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
 from numpy.typing import NDArray
@@ -61,6 +61,10 @@ from towfmu.studies.uncertainty_spec import (
     load_uncertainty_spec,
     parse_spread,
 )
+
+if TYPE_CHECKING:
+    import pandas
+    from matplotlib.figure import Figure
 
 __all__ = [
     "CHUNK_SAMPLES",
@@ -580,7 +584,7 @@ class UncertaintyResult(ResultView):
                 "median_degree": float(np.nanmedian(self.degree)) * u.factor("rate") if self.degree.size else None,
                 "stages": ",".join(self.stages), "complete": self.complete}  # fmt: skip
 
-    def to_pandas(self) -> Any:
+    def to_pandas(self) -> pandas.DataFrame:
         """One row per sample: ``degree`` (the scenario's rate unit), ``failure`` code (0 valid) and,
         where computed, ``tc_crit`` (its time unit)."""
         import pandas
@@ -594,7 +598,7 @@ class UncertaintyResult(ResultView):
             cols["tc_crit"] = tc
         return pandas.DataFrame(cols)
 
-    def plot(self, ax: Any = None) -> Any:
+    def plot(self) -> Figure:
         """A histogram of the samples' degree of stability (a matplotlib Figure)."""
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
