@@ -250,9 +250,35 @@ def test_every_public_name_has_a_docstring() -> None:
             assert f"\n{section}\n" in doc, (name, section)
 
 
-def test_examples_run_as_doctests() -> None:
-    import towfmu.api
+#: The public modules whose docstrings carry examples (the API and the results it returns).
+DOCTEST_MODULES = (
+    "towfmu.api",
+    "towfmu.master.execution",
+    "towfmu.linear.extract",
+    "towfmu.linear.stability",
+    "towfmu.studies.sweep",
+    "towfmu.studies.region",
+    "towfmu.nonlinear.cycle",
+    "towfmu.nonlinear.normal_form",
+    "towfmu.studies.uncertainty",
+    "towfmu.studies.design",
+)
 
-    result = doctest.testmod(towfmu.api, extraglobs={"towfmu": towfmu},
+
+@pytest.mark.parametrize("module", DOCTEST_MODULES)
+def test_examples_run_as_doctests(module: str) -> None:
+    import importlib
+
+    mod = importlib.import_module(module)
+    result = doctest.testmod(mod, extraglobs={"towfmu": towfmu},
                              optionflags=doctest.ELLIPSIS | doctest.NORMALIZE_WHITESPACE)  # fmt: skip
-    assert result.attempted >= 30 and result.failed == 0
+    assert result.attempted >= (30 if module == "towfmu.api" else 2) and result.failed == 0
+
+
+def test_every_result_class_has_an_example() -> None:
+    import inspect
+
+    for name in ("SimulationResult", "LinearModel", "StabilityReport", "SweepResult", "RegionResult",
+                 "LimitCycleResult", "HopfPoints", "UncertaintyResult", "DesignResult"):  # fmt: skip
+        doc = inspect.getdoc(getattr(towfmu, name)) or ""
+        assert "\nExamples\n--------\n>>> " in doc, name

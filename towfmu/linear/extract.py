@@ -145,6 +145,12 @@ class LinearModel(ResultView):
         Failed accuracy checks.
     user_units : Units
         The scenario's units, in which :meth:`to_json_dict` adds the eigenvalues per second.
+
+    Examples
+    --------
+    >>> lin = towfmu.linearize("unstable", method="analytic", loop="open")
+    >>> lin.A.shape, lin.B.shape, lin.input_names, lin.state_order[:2]
+    ((8, 8), (8, 1), ('delta',), ('v2', 'r2'))
     """
 
     jacobian: np.ndarray

@@ -47,6 +47,12 @@ class StabilityReport(ResultView):
         Attached by :func:`towfmu.stability_report` (``margins=True``).
     user_units : Units
         The scenario's units, in which :meth:`format` and :meth:`to_json_dict` present the numbers.
+
+    Examples
+    --------
+    >>> rep = towfmu.stability_report("unstable", method="analytic", margins=False)
+    >>> str(rep).splitlines()[0]
+    'linearised at straight-line towing (analytic):'
     """
 
     scenario: str

@@ -52,6 +52,12 @@ class SimulationResult(ResultView):
     extras : dict
         ``extras["peaks"]``: max |value| of each signal over every output row (also those a bounded
         buffer dropped); ``extras["rows"]``: the rows made.
+
+    Examples
+    --------
+    >>> run = towfmu.simulate("unstable", stop_time=1)
+    >>> run.units["time"], run["y1"].shape, run.to_pandas().shape
+    ('L/U', (11,), (11, 11))
     """
 
     time: np.ndarray

@@ -53,7 +53,14 @@ class LimitCycleResult(ResultView):
     scenario; ``hopf`` the nearest Hopf point in TC (None for given gains or none found) and
     ``normal_form`` its cycle at this TC (amplitudes, period) where it has one; ``segments`` the
     stop times of the successive runs [time units] (the adaptive extension); ``wall_time`` [s];
-    ``engine`` "cosim" or "reference"; ``step_size`` [time units]; ``result`` the whole run."""
+    ``engine`` "cosim" or "reference"; ``step_size`` [time units]; ``result`` the whole run.
+
+    Examples
+    --------
+    >>> lc = towfmu.limit_cycle("stable", engine="reference", max_time=150, hopf=False)
+    >>> lc.verdict.verdict, lc.to_json_dict()["engine"]
+    ('decays', 'reference')
+    """
 
     scenario: str
     tc: Optional[float]

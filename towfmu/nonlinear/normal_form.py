@@ -207,6 +207,12 @@ class HopfPoints(ResultView, list):  # type: ignore[misc]
         The TC range searched [L/U].
     user_units : Units
         The scenario's units, in which ``to_json_dict`` and ``to_pandas`` present the numbers.
+
+    Examples
+    --------
+    >>> pts = towfmu.hopf_points("unstable")
+    >>> pts.to_pandas()[["tc", "kind"]].round(3).values.tolist()
+    [[1.084, 'subcritical']]
     """
 
     def __init__(self, points: list[HopfPoint], scenario: str = "", tc_range: tuple[float, float] = (0.05, 20.0),

@@ -176,6 +176,13 @@ class DesignResult(ResultView):
     effort_limit [rad]; degrees: every plant's degree, shape ``grid_shape``; pole_placement: the
     reference (the limit's time constant); best_pole_placement: the best single time constant
     within the limit; solver: the optimiser's record; seconds: wall time.
+
+    Examples
+    --------
+    >>> d = towfmu.design_autopilot({"base": "unstable", "effort": {"pole_placement_time_constant": 1.2},
+    ...                              "starts": 1, "candidates": 8})
+    >>> d.to_pandas().index.tolist()
+    ['design', 'pole_placement', 'best_pole_placement']
     """
 
     spec: DesignSpec

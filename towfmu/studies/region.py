@@ -91,6 +91,13 @@ class RegionResult(ResultView):
     the crossings (point index, y at the crossing, +1 stable->unstable / -1, |Im| of the critical
     eigenvalue); status (n,): "crossing", "stable throughout" or "unstable throughout";
     classical (n, ny) bool or None: the classical verdict on the grid; elapsed [s]; executor.
+
+    Examples
+    --------
+    >>> reg = towfmu.stability_region({"base": "unstable", "x": {"parameter": "length", "values": [1.0]},
+    ...                                "y": {"parameter": "tc", "start": 0.2, "stop": 4.0, "step": 0.2}}, workers=1)
+    >>> [round(float(v), 4) for v in reg.value], reg.units["value"]
+    ([1.0037], 'L/U')
     """
 
     spec: RegionSpec

@@ -62,6 +62,12 @@ class SweepResult(ResultView):
         |Im| of the critical eigenvalue [rad per L/U].
     elapsed : float
         Wall time [s]; ``executor`` where it ran.
+
+    Examples
+    --------
+    >>> res = towfmu.sweep({"base": "unstable", "vary": {"parameter": "tc", "values": [0.5, 2.0]}})
+    >>> res.to_pandas().columns.tolist(), res.units["degree"]
+    (['tc', 'degree', 'frequency'], 'U/L')
     """
 
     spec: SweepSpec

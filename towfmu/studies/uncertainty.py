@@ -434,6 +434,12 @@ class UncertaintyResult(ResultView):
         The Sobol indices of the degree and of 1[D > 0].
     user_units : Units
         The scenario's units, in which :meth:`describe` and :meth:`to_json_dict` present the numbers.
+
+    Examples
+    --------
+    >>> u = towfmu.uncertainty("stable", spread=0.1, samples=200, tc_samples=0, seed=1)
+    >>> u.to_pandas().shape, u.units["degree"]
+    ((200, 2), 'U/L')
     """
 
     scenario: str
