@@ -72,7 +72,7 @@ def build_parser() -> CommandParser:
     p.add_argument("--out", metavar="DIR", type=Path, default=None,
                    help="output directory (default results/uncertainty/<scenario name>/)")  # fmt: skip
     where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", metavar="N", type=_non_negative_int, default=None,
+    where.add_argument("--workers", metavar="N", type=whole_number(1), default=None,
                        help="local worker processes (default: the number of CPUs; 1: in this process)")  # fmt: skip
     where.add_argument("--dask", metavar="ADDRESS", default=None,
                        help="run on the dask.distributed scheduler at ADDRESS (the same results, bit for bit)")  # fmt: skip

@@ -96,8 +96,33 @@ def clarke_spec(
 
 def clarke_probability(scenario: Scenario, samples: int = CLARKE_SAMPLES,
                        seed: int = CLARKE_SEED) -> Optional[ClarkeProbability]:  # fmt: skip
-    """P(D > 0) under Clarke's scatter for a scenario with a ship from Clarke (None otherwise); see
-    the module docstring. The scenario itself must evaluate (its own errors propagate)."""
+    """P(D > 0) under Clarke's scatter for a scenario with a ship from Clarke (see the module docstring).
+
+    Parameters
+    ----------
+    scenario : Scenario
+        A scenario one of whose ships' coefficients come from Clarke's regressions.
+    samples : int
+        Monte Carlo samples.
+    seed : int
+        The random seed.
+
+    Returns
+    -------
+    ClarkeProbability or None
+        The probability, its Wilson interval and the samples' record; None for a scenario with no
+        ship from Clarke.
+
+    Raises
+    ------
+    ScenarioError, ParameterError
+        When the scenario itself does not evaluate (its own errors propagate).
+
+    Examples
+    --------
+    >>> towfmu.clarke_probability(towfmu.load_scenario("unstable")) is None  # the thesis' ships
+    True
+    """
     spec = clarke_spec(scenario, samples, seed)
     if spec is None:
         return None
