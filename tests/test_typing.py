@@ -27,8 +27,11 @@ def test_py_typed_is_shipped() -> None:
 
 
 def test_mypy_strict_on_the_api_and_a_user_script(tmp_path: Path) -> None:
-    out, status = _mypy(str(ROOT / "tests" / "typing_example.py"), *(str(ROOT / f) for f in (
-        "towfmu/api.py", "towfmu/__init__.py", "towfmu/presentation/result_view.py", "towfmu/linear/state_space.py")))  # fmt: skip
+    import tomllib
+
+    surface = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mypy"]["files"]
+    assert "towfmu/api.py" in surface and "towfmu/__init__.py" in surface
+    out, status = _mypy(str(ROOT / "tests" / "typing_example.py"), *(str(ROOT / f) for f in surface))
     assert status == 0, out
     typo = tmp_path / "typo.py"
     typo.write_text(

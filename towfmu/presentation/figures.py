@@ -6,9 +6,13 @@
 
 from __future__ import annotations
 
-from typing import Any, Optional
+from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
+from numpy.typing import NDArray
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 __all__ = ["PLOTS", "draw_signals", "eigenvalue_figure", "simulation_figure"]
 
@@ -25,8 +29,8 @@ PLOTS: dict[str, tuple[str, str, tuple[str, ...], bool]] = {
 def draw_signals(
     ax: Any,
     stem: str,
-    time: np.ndarray,
-    signals: dict[str, np.ndarray],
+    time: NDArray[Any],
+    signals: dict[str, NDArray[Any]],
     si: bool = False,
     title: Optional[str] = None,
     ship_names: tuple[str, str] = ("SLICE", "Kaimalino"),
@@ -57,8 +61,8 @@ def draw_signals(
 
 
 def simulation_figure(
-    time: np.ndarray, signals: dict[str, np.ndarray], si: bool = False, stopped_early: bool = False
-) -> Any:
+    time: NDArray[Any], signals: dict[str, NDArray[Any]], si: bool = False, stopped_early: bool = False
+) -> Figure:
     """One matplotlib Figure with four of the plots (offsets, rudder, towline, leading heading)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
@@ -70,7 +74,7 @@ def simulation_figure(
     return fig
 
 
-def eigenvalue_figure(eigenvalues: np.ndarray, title: str = "", unit: str = "per L/U") -> Any:
+def eigenvalue_figure(eigenvalues: NDArray[Any], title: str = "", unit: str = "per L/U") -> Figure:
     """The eigenvalues (n,) complex in the complex plane, the unstable half shaded (a Figure)."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
