@@ -71,11 +71,14 @@ def results() -> dict[str, ResultView]:
         "hopf": towfmu.hopf_points("unstable"),
         "uncertainty": towfmu.uncertainty("stable", spread=0.1, samples=300, tc_samples=0, seed=3),
         "limit_cycle": towfmu.limit_cycle("stable", engine="reference", max_time=150, hopf=False),
+        "design": towfmu.design_autopilot(
+            {"base": "unstable", "effort": {"pole_placement_time_constant": 1.2}, "starts": 1, "candidates": 8}
+        ),  # fmt: skip
     }
     return out
 
 
-KINDS = ["simulation", "linear", "stability", "sweep", "region", "hopf", "uncertainty", "limit_cycle"]
+KINDS = ["simulation", "linear", "stability", "sweep", "region", "hopf", "uncertainty", "limit_cycle", "design"]
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -127,7 +130,7 @@ def test_simulation_mapping_access_and_equality() -> None:
         json.dumps(a)  # the docs say: json.dumps(run.to_json_dict())
 
 
-@pytest.mark.parametrize("kind", ["simulation", "linear", "stability", "sweep", "region", "uncertainty"])
+@pytest.mark.parametrize("kind", ["simulation", "linear", "stability", "sweep", "region", "uncertainty", "design"])
 def test_plot_returns_a_figure(results: dict[str, ResultView], kind: str) -> None:
     from matplotlib.figure import Figure
 

@@ -39,6 +39,7 @@ from towfmu.studies.design_spec import ENVELOPE_PARAMETERS, DesignSpec
 
 if TYPE_CHECKING:
     import pandas
+    from matplotlib.figure import Figure
 
 __all__ = [
     "LEADING_MARGIN",
@@ -249,6 +250,14 @@ class DesignResult(ResultView):
                                              for n, x in zip(GAIN_NAMES, k, strict=True)},
                          "worst_degree_of_stability": worst, "effort": effort.peak})  # fmt: skip
         return pandas.DataFrame(rows).set_index("design")
+
+    def plot(self) -> Figure:
+        """The margin over the envelope, the design beside pole placement (the figure
+        ``towfmu design`` writes as margin_map.png; a matplotlib Figure)."""
+        from towfmu.studies.design_output import margin_map_figure
+
+        fig: Figure = margin_map_figure(self)
+        return fig
 
 
 def worst_point(spec: DesignSpec, degrees: NDArray) -> tuple[float, dict[str, Any]]:

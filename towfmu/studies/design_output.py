@@ -206,6 +206,15 @@ def _pyplot() -> Any:
 
 def _plot_map(result: DesignResult, path: Path) -> Path:
     plt = _pyplot()
+    fig = margin_map_figure(result)
+    save_figure(fig, path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def margin_map_figure(result: DesignResult) -> Any:
+    """The margin over the envelope, the design beside pole placement (a matplotlib Figure, open)."""
+    plt = _pyplot()
     axes = map_axes(result)
     units = result.spec.base.user_units
     fr = units.factor("rate")
@@ -247,9 +256,7 @@ def _plot_map(result: DesignResult, path: Path) -> Path:
             ax.set_title(title, fontsize=10)
         axs[0].set_ylabel("samples")
     fig.suptitle(f"{result.spec.name}: margin over the envelope (negative: stable)")
-    save_figure(fig, path, dpi=110)
-    plt.close(fig)
-    return path
+    return fig
 
 
 def _plot_rudder(result: DesignResult, path: Path) -> Path:
