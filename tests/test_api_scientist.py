@@ -224,6 +224,16 @@ def test_ignored_overrides_are_refused(override: dict[str, object]) -> None:
         towfmu.stability_report("unstable", method="analytic", margins=False, **override)
 
 
+def test_engine_ignored_overrides_are_refused() -> None:
+    with pytest.raises(ScenarioError, match="master: the reference engine would ignore"):
+        towfmu.simulate("unstable", engine="reference", master="jacobi")
+    with pytest.raises(ScenarioError, match="step_size: the reference engine would ignore"):
+        towfmu.simulate("unstable", engine="reference", step_size=0.02)
+    seen: list[float] = []
+    run = towfmu.simulate("unstable", engine="reference", stop_time=1, progress=lambda d, t: seen.append(d))
+    assert seen == [0.0, 1.0] and run.units["y1"] == "L"
+
+
 # --------------------------------------------------------------------------- docstrings
 
 

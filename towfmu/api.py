@@ -351,7 +351,9 @@ def simulate(
         The master: the longest one macro step may take [s] (None or 0: no limit); a longer step
         stops the run as an FMU failure (``completed`` False, the rows so far kept).
     **overrides
-        As :func:`load_scenario` (``stop_time=20``, ``master="gauss-seidel"``, ``y1=0.05``, ...).
+        As :func:`load_scenario` (``stop_time=20``, ``master="gauss-seidel"``, ``y1=0.05``, ...);
+        one the engine would ignore is refused (``master`` and ``step_size`` for the reference
+        solver, ``master`` for libcosim and ecos, which run Jacobi).
 
     Returns
     -------
@@ -364,7 +366,7 @@ def simulate(
     Raises
     ------
     ScenarioError
-        For an invalid scenario, override, engine or ``keep``.
+        For an invalid scenario, override (or one the engine would ignore), engine or ``keep``.
     FmuMissingError
         When the FMUs are not built (``towfmu build``).
 
@@ -376,12 +378,25 @@ def simulate(
     >>> run.to_pandas().columns[:3].tolist()
     ['time', 'y1', 'y2']
     """
-    sc = load_scenario(scenario, **overrides)
     if engine not in ENGINE_NAMES:
         raise ScenarioError("engine", f"unknown engine {engine!r}; {_did_you_mean(engine, ENGINE_NAMES)}"
                                       f"known: {', '.join(ENGINE_NAMES)}")  # fmt: skip
+    ignored = {"reference": ("master", "step_size"), "libcosim": ("master",), "ecos": ("master",)}.get(engine, ())
+    _check_overrides(overrides, [k for k in _OVERRIDE_SECTIONS if k not in ignored], f"the {engine} engine")
+    sc = load_scenario(scenario, **overrides)
     result: SimulationResult
-    if engine == "master":
+    if engine != "master":
+        callback, bar = _progress_callback(progress, sc.name)  # the other engines: the start and the end
+        try:
+            if callback is not None:
+                callback(0.0, sc.simulation.stop_time)
+            result = _other_engine(sc, engine, fmu_dir)
+            if callback is not None:
+                callback(sc.simulation.stop_time, sc.simulation.stop_time)
+        finally:
+            if bar is not None:
+                bar.close()
+    else:
         from towfmu.engines.master import simulate_scenario
 
         if keep is not None and (isinstance(keep, bool) or int(keep) != keep or keep < 4):
@@ -393,21 +408,25 @@ def simulate(
         finally:
             if bar is not None:
                 bar.close()
-    elif engine == "reference":
-        from towfmu.engines.reference import solve_reference
-
-        result = solve_reference(sc)
-    else:
-        from towfmu.engines.common import run_engine
-        from towfmu.ssp import scenario_ssp_bytes
-
-        sim = sc.simulation
-        with tempfile.TemporaryDirectory(prefix="towfmu-") as tmp:
-            path = Path(tmp) / f"{sc.name}.ssp"
-            path.write_bytes(scenario_ssp_bytes(sc, _path(fmu_dir)))
-            result = run_engine(engine, path, sim.stop_time, sim.step_size, sim.output_every)
     result.user_units = sc.user_units
     return result
+
+
+def _other_engine(sc: Scenario, engine: str, fmu_dir: Optional[PathLike]) -> SimulationResult:
+    """The run of ``sc`` in the reference ODE solver, libcosim or ecos."""
+    if engine == "reference":
+        from towfmu.engines.reference import solve_reference
+
+        return solve_reference(sc)
+    from towfmu.engines.common import run_engine
+    from towfmu.ssp import scenario_ssp_bytes
+
+    sim = sc.simulation
+    with tempfile.TemporaryDirectory(prefix="towfmu-") as tmp:
+        path = Path(tmp) / f"{sc.name}.ssp"
+        path.write_bytes(scenario_ssp_bytes(sc, _path(fmu_dir)))
+        out: SimulationResult = run_engine(engine, path, sim.stop_time, sim.step_size, sim.output_every)
+        return out
 
 
 def linearize(
