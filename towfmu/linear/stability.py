@@ -25,6 +25,11 @@ if TYPE_CHECKING:
     import pandas
     from matplotlib.figure import Figure
 
+    from towfmu.linear.extract import LinearModel
+    from towfmu.nonlinear.margins import Margins
+    from towfmu.scenario.sanity import ScenarioWarning
+    from towfmu.studies.sensitivity import Sensitivities
+
 LINEARIZE_CHOICES = ("cosim", "analytic", "both")
 
 
@@ -62,12 +67,12 @@ class StabilityReport(ResultView):
     analytic_jacobian: Optional[np.ndarray]
     max_abs_difference: Optional[float]
     classical: ClassicalVerdict
-    extraction: Optional[object] = None  # towfmu.extract.LinearModel
-    margins: Optional[object] = None  # towfmu.nonlinear.margins.Margins, attached by the caller
-    sensitivities: Optional[object] = None  # towfmu.studies.sensitivity.Sensitivities, attached by the caller
+    extraction: Optional[LinearModel] = None  # the co-simulation's extraction
+    margins: Optional[Margins] = None  # attached by the caller
+    sensitivities: Optional[Sensitivities] = None  # attached by the caller
 
     user_units: Units = NONDIMENSIONAL_UNITS  # the scenario's (SI or nondimensional), for the text and JSON
-    warnings: tuple = ()  # the scenario's sanity warnings (towfmu.scenario.sanity.ScenarioWarning)
+    warnings: tuple[ScenarioWarning, ...] = ()  # the scenario's sanity warnings
     state_order = STATE_ORDER
 
     @property
