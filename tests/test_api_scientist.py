@@ -179,6 +179,27 @@ def test_progress_true_false_callable() -> None:
         towfmu.simulate("unstable", stop_time=1, progress="yes")  # type: ignore[arg-type]
 
 
+def test_progress_on_every_long_call() -> None:
+    import inspect
+
+    calls = {
+        "linearize": lambda p: towfmu.linearize("unstable", method="analytic", progress=p),
+        "stability_report": lambda p: towfmu.stability_report("unstable", method="analytic", margins=False, progress=p),
+        "hopf_points": lambda p: towfmu.hopf_points("unstable", progress=p),
+        "limit_cycle": lambda p: towfmu.limit_cycle("stable", engine="reference", max_time=150, hopf=False, progress=p),
+        "uncertainty": lambda p: towfmu.uncertainty("stable", samples=50, tc_samples=0, progress=p),
+    }
+    for name, call in calls.items():
+        seen: list[tuple[float, float]] = []
+        call(lambda d, t: seen.append((d, t)))  # noqa: B023
+        assert seen and seen[-1][0] == seen[-1][1], name
+        call(True)
+    long_calls = ("simulate", "linearize", "stability_report", "sweep", "stability_region", "design_autopilot",
+                  "uncertainty", "limit_cycle", "hopf_points")  # fmt: skip
+    for name in long_calls:
+        assert "progress" in inspect.signature(getattr(towfmu, name)).parameters, name
+
+
 def test_session_reuses_the_instances() -> None:
     with towfmu.Session() as s:
         a = s.simulate("unstable", stop_time=1)

@@ -36,7 +36,7 @@ import os
 import tempfile
 from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Callable, Optional, Union
+from typing import TYPE_CHECKING, Any, Callable, Optional, TypeVar, Union
 
 from towfmu.errors import ScenarioError
 from towfmu.interrupts import DEFAULT_STEP_TIMEOUT
@@ -92,6 +92,7 @@ SpecLike = Union["SweepSpec", "RegionSpec", "DesignSpec", str, "os.PathLike[str]
 PathLike = Union[str, "os.PathLike[str]"]
 #: ``progress=``: True (a tqdm bar on stderr), False (nothing) or a callable ``fn(done, total)``.
 Progress = Union[bool, Callable[[float, float], object]]
+_T = TypeVar("_T")
 #: The engines :func:`simulate` runs a scenario in.
 ENGINE_NAMES = ("master", "reference", "libcosim", "ecos")
 #: How :func:`linearize` gets the 8x8 Jacobian.
@@ -165,6 +166,21 @@ def _progress_callback(progress: Progress, desc: str) -> tuple[Optional[Callable
 
         return call, None
     raise ScenarioError("progress", f"must be True, False or a callable fn(done, total), got {progress!r}")
+
+
+def _staged(progress: Progress, desc: str, fn: Callable[[], _T], total: float = 1.0) -> _T:
+    """``fn()`` with ``progress`` told at its start (0, total) and its end (total, total)."""
+    callback, bar = _progress_callback(progress, desc)
+    try:
+        if callback is not None:
+            callback(0.0, total)
+        out = fn()
+        if callback is not None:
+            callback(total, total)
+        return out
+    finally:
+        if bar is not None:
+            bar.close()
 
 
 def _executor_progress(progress: Progress) -> Any:
@@ -385,17 +401,8 @@ def simulate(
     _check_overrides(overrides, [k for k in _OVERRIDE_SECTIONS if k not in ignored], f"the {engine} engine")
     sc = load_scenario(scenario, **overrides)
     result: SimulationResult
-    if engine != "master":
-        callback, bar = _progress_callback(progress, sc.name)  # the other engines: the start and the end
-        try:
-            if callback is not None:
-                callback(0.0, sc.simulation.stop_time)
-            result = _other_engine(sc, engine, fmu_dir)
-            if callback is not None:
-                callback(sc.simulation.stop_time, sc.simulation.stop_time)
-        finally:
-            if bar is not None:
-                bar.close()
+    if engine != "master":  # the other engines: progress at the start and the end
+        result = _staged(progress, sc.name, lambda: _other_engine(sc, engine, fmu_dir), sc.simulation.stop_time)
     else:
         from towfmu.engines.master import simulate_scenario
 
@@ -435,6 +442,7 @@ def linearize(
     *,
     loop: str = "closed",
     fmu_dir: Optional[PathLike] = None,
+    progress: Progress = False,
     **overrides: Any,
 ) -> LinearModel:
     """The 8x8 linear model of the coupled pair at straight-line towing, and its eigen-analysis.
@@ -454,6 +462,8 @@ def linearize(
         A - B k, gives ``closed`` (see :func:`towfmu.linear.state_space.feedback_row`).
     fmu_dir : str or os.PathLike, optional
         Where the built FMUs are (``cosim``).
+    progress : bool or callable, default False
+        True: a tqdm bar; a callable is called as ``progress(done, 1)`` at the start and the end.
     **overrides
         As :func:`load_scenario`, of the towline and the gains only (``tension``, ``length``,
         ``attachment_leading``, ``attachment_trailing``, ``time_constant``, ``gains``): the model is
@@ -489,7 +499,7 @@ def linearize(
         raise ScenarioError("loop", f"must be one of {', '.join(LOOPS)}, got {loop!r}")
     _check_overrides(overrides, _LINEAR_OVERRIDES, "linearize")
     sc = load_scenario(scenario, **overrides)
-    return _linearize(sc, method, loop, _path(fmu_dir), None)
+    return _staged(progress, f"linearize {sc.name}", lambda: _linearize(sc, method, loop, _path(fmu_dir), None))
 
 
 def _linearize(sc: Scenario, method: str, loop: str, fmu_dir: Optional[Path], linearizer: Optional[Linearizer]
@@ -539,6 +549,7 @@ def stability_report(
     *,
     fmu_dir: Optional[PathLike] = None,
     margins: bool = True,
+    progress: Progress = False,
     **overrides: Any,
 ) -> StabilityReport:
     """The stability verdict that ``towfmu run`` prints.
@@ -554,6 +565,8 @@ def stability_report(
     margins : bool, default True
         Also the margins (:mod:`towfmu.nonlinear.margins`: critical TC, T, l, xp1, xp2, least-damped
         mode, nearest Hopf point, a sentence) and the sensitivities (:mod:`towfmu.studies.sensitivity`).
+    progress : bool or callable, default False
+        As :func:`linearize`.
     **overrides
         As :func:`linearize` (the towline and the gains).
 
@@ -581,12 +594,16 @@ def stability_report(
                                       f"known: {', '.join(LINEARIZE_CHOICES)}")  # fmt: skip
     _check_overrides(overrides, _LINEAR_OVERRIDES, "stability_report")
     sc = load_scenario(scenario, **overrides)
-    report = _report(sc, method, fmu_dir=_path(fmu_dir))
-    if margins:
-        from towfmu.nonlinear.margins import attach_margins
 
-        attach_margins(report, sc)
-    return report
+    def run() -> StabilityReport:
+        report = _report(sc, method, fmu_dir=_path(fmu_dir))
+        if margins:
+            from towfmu.nonlinear.margins import attach_margins
+
+            attach_margins(report, sc)
+        return report
+
+    return _staged(progress, f"stability {sc.name}", run)
 
 
 def load_study(spec: SpecLike, kind: Optional[str] = None) -> Union[SweepSpec, RegionSpec]:
@@ -751,8 +768,7 @@ def design_autopilot(
     write_to : str or os.PathLike, optional
         Also write design.json and the margin maps there.
     progress : bool or callable, default False
-        True: a tqdm bar of the design's two stages; a callable is called as ``progress(done, 1)``
-        at the start and the end.
+        As :func:`linearize` (the start and the end).
 
     Returns
     -------
@@ -785,16 +801,7 @@ def design_autopilot(
         s = load_design_spec(Path(spec) if not isinstance(spec, str) else spec)
     else:
         raise ScenarioError("spec", f"expected a design spec, a path or a dict, got {type(spec).__name__}")
-    callback, bar = _progress_callback(progress, f"design {s.name}")
-    try:
-        if callback is not None:
-            callback(0.0, 1.0)
-        result = _design(s)
-        if callback is not None:
-            callback(1.0, 1.0)
-    finally:
-        if bar is not None:
-            bar.close()
+    result = _staged(progress, f"design {s.name}", lambda: _design(s))
     if write_to is not None:
         from towfmu.studies.design_output import write_design
 
@@ -938,21 +945,14 @@ def limit_cycle(scenario: ScenarioLike, *, progress: Progress = False, **options
         if key not in known:
             raise ScenarioError(key, f"unknown option; {_did_you_mean(key, known)}known: {', '.join(known)}")
     sc = load_scenario(scenario)
-    callback, bar = _progress_callback(progress, f"limit cycle {sc.name}")
-    try:
-        if callback is not None:
-            callback(0.0, 1.0)
-        result = _limit_cycle(sc, **options)
-        if callback is not None:
-            callback(1.0, 1.0)
-    finally:
-        if bar is not None:
-            bar.close()
+    result = _staged(progress, f"limit cycle {sc.name}", lambda: _limit_cycle(sc, **options))
     result.user_units = sc.user_units
     return result
 
 
-def hopf_points(scenario: ScenarioLike, tc_range: tuple[float, float] = (0.05, 20.0), n: int = 160) -> HopfPoints:
+def hopf_points(
+    scenario: ScenarioLike, tc_range: tuple[float, float] = (0.05, 20.0), n: int = 160, *, progress: Progress = False
+) -> HopfPoints:
     """Every critical control time constant TC in ``tc_range`` of the scenario's tow, each with the
     first Lyapunov coefficient of its Hopf bifurcation.
 
@@ -964,6 +964,8 @@ def hopf_points(scenario: ScenarioLike, tc_range: tuple[float, float] = (0.05, 2
         The TC range searched [L/U].
     n : int, default 160
         Log-spaced scan points before the crossings are refined.
+    progress : bool or callable, default False
+        As :func:`linearize`.
 
     Returns
     -------
@@ -985,7 +987,8 @@ def hopf_points(scenario: ScenarioLike, tc_range: tuple[float, float] = (0.05, 2
     """
     from towfmu.nonlinear.normal_form import hopf_points as _hopf_points
 
-    return _hopf_points(load_scenario(scenario), tc_range, n)
+    sc = load_scenario(scenario)
+    return _staged(progress, f"Hopf points {sc.name}", lambda: _hopf_points(sc, tc_range, n))
 
 
 def build_fmus(
