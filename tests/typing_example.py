@@ -30,11 +30,11 @@ def study() -> int:
     d: towfmu.DesignResult = towfmu.design_autopilot("unstable_tc12")
     u: towfmu.UncertaintyResult = towfmu.uncertainty("stable", spread=0.2, samples=100)
     h: towfmu.HopfPoints = towfmu.hopf_points("unstable")
-    rep: towfmu.StabilityReport = towfmu.stability_report("unstable", margins=False)
+    rep = towfmu.stability_report("unstable", margins=False)  # a pair's report, or a chain's
     lc: towfmu.LimitCycleResult = towfmu.limit_cycle("stable", engine="reference")
     with towfmu.Session() as session:
         run: towfmu.SimulationResult = session.simulate("unstable", stop_time=1)
-    text: str = rep.format()
+    text: str = rep.format() if isinstance(rep, towfmu.StabilityReport) else str(rep.to_json_dict())
     return (
         len(s.zero_crossings())
         + r.value.size

@@ -45,6 +45,7 @@ from towfmu.scenario import Scenario, parse_scenario, read_scenario_json, scenar
 
 if TYPE_CHECKING:
     from towfmu.fmu.build import BuildOutcome
+    from towfmu.linear.chain_stability import ChainStabilityReport
     from towfmu.linear.extract import Linearizer, LinearModel
     from towfmu.linear.stability import StabilityReport
     from towfmu.master.execution import Execution, SimulationResult
@@ -424,7 +425,7 @@ def _other_engine(sc: Scenario, engine: str, fmu_dir: Optional[PathLike]) -> Sim
     if engine == "reference":
         from towfmu.engines.reference import solve_reference
 
-        return solve_reference(sc)
+        return solve_reference(sc)  # a pair's PairOde, a chain's ChainOde
     from towfmu.engines.common import run_engine
     from towfmu.ssp import scenario_ssp_bytes
 
@@ -499,7 +500,15 @@ def linearize(
         raise ScenarioError("loop", f"must be one of {', '.join(LOOPS)}, got {loop!r}")
     _check_overrides(overrides, _LINEAR_OVERRIDES, "linearize")
     sc = load_scenario(scenario, **overrides)
+    _check_open_loop(sc, loop)
     return _staged(progress, f"linearize {sc.name}", lambda: _linearize(sc, method, loop, _path(fmu_dir), None))
+
+
+def _check_open_loop(sc: Scenario, loop: str) -> None:
+    if loop == "open" and sc.is_chain:
+        raise ScenarioError(
+            "loop", "the open loop (the rudder as input) is the pair's only for now; a chain: loop='closed'"
+        )
 
 
 def _linearize(sc: Scenario, method: str, loop: str, fmu_dir: Optional[Path], linearizer: Optional[Linearizer]
@@ -510,6 +519,14 @@ def _linearize(sc: Scenario, method: str, loop: str, fmu_dir: Optional[Path], li
     from towfmu.linear.state_space import INPUT_NAMES, open_loop
 
     if method == "analytic":
+        if sc.is_chain:  # the 4N x 4N closed form, in the chain's state order
+            from towfmu.linear.chain_stability import chain_analytic_jacobian
+            from towfmu.names import chain_state_order
+
+            A, order = chain_analytic_jacobian(sc), chain_state_order(sc.n_ships)
+            chain = LinearModel(A, eigen_analysis(A, order), "analytic", {}, 0.0, 0.0, 0.0, state_order=order)
+            chain.user_units = sc.user_units
+            return chain
         from towfmu.linear.stability import analytic_jacobian
 
         if loop == "open":
@@ -522,9 +539,9 @@ def _linearize(sc: Scenario, method: str, loop: str, fmu_dir: Optional[Path], li
         model.user_units = sc.user_units
         return model
     from towfmu.linear.extract import Linearizer
-    from towfmu.system import towing_pair
+    from towfmu.system import towing_chain
 
-    system = towing_pair(sc)
+    system = towing_chain(sc)  # the pair, or a chain of N ships
     own = linearizer is None
     lin = Linearizer(system, fmu_dir) if linearizer is None else linearizer
     try:
@@ -551,7 +568,7 @@ def stability_report(
     margins: bool = True,
     progress: Progress = False,
     **overrides: Any,
-) -> StabilityReport:
+) -> Union[StabilityReport, ChainStabilityReport]:
     """The stability verdict that ``towfmu run`` prints.
 
     Parameters
@@ -572,8 +589,10 @@ def stability_report(
 
     Returns
     -------
-    StabilityReport
-        ``format()`` (also ``str``) gives the text, ``to_json_dict()`` what ``linear.json`` holds.
+    StabilityReport or ChainStabilityReport
+        ``format()`` (also ``str``) gives the text, ``to_json_dict()`` what ``linear.json`` holds; a
+        chain of N ships' scenario gives a :class:`~towfmu.linear.chain_stability.ChainStabilityReport`
+        (no margins yet).
 
     Raises
     ------
@@ -594,6 +613,12 @@ def stability_report(
                                       f"known: {', '.join(LINEARIZE_CHOICES)}")  # fmt: skip
     _check_overrides(overrides, _LINEAR_OVERRIDES, "stability_report")
     sc = load_scenario(scenario, **overrides)
+    if sc.is_chain:  # a ChainStabilityReport; the margins are a pair's only for now (its text says so)
+        from towfmu.linear.chain_stability import chain_stability_report
+
+        return _staged(
+            progress, f"stability {sc.name}", lambda: chain_stability_report(sc, method, fmu_dir=_path(fmu_dir))
+        )  # type: ignore[no-any-return]
 
     def run() -> StabilityReport:
         report = _report(sc, method, fmu_dir=_path(fmu_dir))
@@ -1137,12 +1162,12 @@ class Session:
         import math
 
         from towfmu.master.execution import Execution
-        from towfmu.system import towing_pair
+        from towfmu.system import towing_chain
 
         sc = load_scenario(scenario, **overrides)
         if keep is not None and (isinstance(keep, bool) or int(keep) != keep or keep < 4):
             raise ScenarioError("keep", f"must be a whole number >= 4 or None, got {keep!r}")
-        system = towing_pair(sc)
+        system = towing_chain(sc)
         key = self._key(system)
         ex = self._executions.get(key)
         if ex is None:
@@ -1177,7 +1202,7 @@ class Session:
         LinearModel
         """
         from towfmu.linear.extract import Linearizer
-        from towfmu.system import towing_pair
+        from towfmu.system import towing_chain
 
         if method not in LINEARIZE_METHODS:
             raise ScenarioError("method", f"unknown method {method!r}; known: {', '.join(LINEARIZE_METHODS)}")
@@ -1185,9 +1210,10 @@ class Session:
             raise ScenarioError("loop", f"must be one of {', '.join(LOOPS)}, got {loop!r}")
         _check_overrides(overrides, _LINEAR_OVERRIDES, "linearize")
         sc = load_scenario(scenario, **overrides)
+        _check_open_loop(sc, loop)
         lin = None
         if method == "cosim":
-            system = towing_pair(sc)
+            system = towing_chain(sc)
             key = self._key(system)
             lin = self._linearizers.get(key)
             if lin is None:

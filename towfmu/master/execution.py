@@ -25,7 +25,7 @@ from towfmu.master.coupling import Coupling
 from towfmu.master.fmu_instance import FmuInstance, check_system_fmus
 from towfmu.master.observers import Observer, ProgressObserver, TimeSeriesRecorder
 from towfmu.names import SIGNAL_NAMES
-from towfmu.physics.units import NONDIMENSIONAL_UNITS, SIGNAL_KINDS, Units
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, SIGNAL_KINDS, STATE_KINDS, Units
 from towfmu.presentation.result_view import ResultView
 from towfmu.system import SystemDescription
 
@@ -88,7 +88,7 @@ class SimulationResult(ResultView):
         return ["time", *self.signals]
 
     def _unit_kinds(self) -> Dict[str, str]:
-        kinds = {"time": "time", **{n: SIGNAL_KINDS.get(n, "angle") for n in self.signals}}
+        kinds = {"time": "time", **{n: _signal_kind(n) for n in self.signals}}
         return {**kinds, "stop_time_reached": "time", "step_size": "time", "wall_time": "literal:s"}
 
     def _summary(self) -> Dict[str, object]:
@@ -143,6 +143,14 @@ class SimulationResult(ResultView):
         if missing:
             raise KeyError(f"the result has no signals {missing}")
         return simulation_figure(self.time, self.signals, self.user_units.si, not self.completed)
+
+
+def _signal_kind(name: str) -> str:
+    """The kind of a recorded signal: a pair's (:data:`SIGNAL_KINDS`) or a chain's (``y3``, ``gamma2``)."""
+    if name in SIGNAL_KINDS:
+        return SIGNAL_KINDS[name]
+    base = name.rstrip("0123456789")
+    return STATE_KINDS.get(base, "angle")  # delta, gamma: angles
 
 
 class Execution:
