@@ -301,12 +301,9 @@ class LinearModel(ResultView):
     def to_pandas(self) -> pandas.DataFrame:
         """One row per eigenvalue: ``real``, ``imag`` [per L/U], damping ratio, damped frequency,
         and the leading ship's share of the mode."""
-        import pandas
+        from towfmu.presentation.result_view import modes_frame
 
-        rows = [{"real": m.eigenvalue.real, "imag": m.eigenvalue.imag, "damping_ratio": m.damping_ratio,
-                 "damped_frequency": m.damped_frequency, "leading_share": m.share.get("leading", float("nan"))}
-                for m in self.analysis.modes]  # fmt: skip
-        return pandas.DataFrame(rows)
+        return modes_frame(self.analysis.modes)
 
     def plot(self) -> Figure:
         """The eigenvalues in the complex plane [per L/U] (a matplotlib Figure)."""

@@ -37,7 +37,7 @@ if TYPE_CHECKING:
     import pandas
     from matplotlib.figure import Figure
 
-__all__ = ["MAX_REPR", "ResultView", "equal_values", "unit_strings"]
+__all__ = ["MAX_REPR", "ResultView", "equal_values", "modes_frame", "unit_strings"]
 
 #: The longest ``repr`` of a result [characters].
 MAX_REPR = 499
@@ -171,6 +171,17 @@ class ResultView:
             f"<table><caption style='text-align:left'><b>{html.escape(type(self).__name__)}</b> "
             f"<small>units: {system}</small></caption>{''.join(rows)}</table>"
         )
+
+
+def modes_frame(modes: Any) -> pandas.DataFrame:
+    """One row per mode of an eigen-analysis (``real``, ``imag`` [per L/U], damping ratio, damped
+    frequency, the leading ship's share): a linear model's and a stability report's ``to_pandas()``."""
+    pd = _pandas()
+    rows = [{"real": m.eigenvalue.real, "imag": m.eigenvalue.imag, "damping_ratio": m.damping_ratio,
+             "damped_frequency": m.damped_frequency, "leading_share": m.share.get("leading", float("nan"))}
+            for m in modes]  # fmt: skip
+    frame: pandas.DataFrame = pd.DataFrame(rows)
+    return frame
 
 
 def _pandas() -> Any:
