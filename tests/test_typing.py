@@ -7,6 +7,11 @@ from pathlib import Path
 
 import pytest
 
+try:
+    import tomllib
+except ModuleNotFoundError:  # Python 3.10
+    import tomli as tomllib
+
 ROOT = Path(__file__).resolve().parents[1]
 
 
@@ -19,16 +24,12 @@ def _mypy(*args: str) -> tuple[str, int]:
 
 
 def test_py_typed_is_shipped() -> None:
-    import tomllib
-
     assert (ROOT / "towfmu" / "py.typed").is_file()
     data = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))
     assert "py.typed" in data["tool"]["setuptools"]["package-data"]["towfmu"]
 
 
 def test_mypy_strict_on_the_api_and_a_user_script(tmp_path: Path) -> None:
-    import tomllib
-
     surface = tomllib.loads((ROOT / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["mypy"]["files"]
     assert "towfmu/api.py" in surface and "towfmu/__init__.py" in surface
     out, status = _mypy(str(ROOT / "tests" / "typing_example.py"), *(str(ROOT / f) for f in surface))
