@@ -15,7 +15,7 @@ from towfmu.errors import ParameterError, ScenarioError
 from towfmu.linear.closed_form import coupled_matrix
 from towfmu.scenario import parse_scenario
 from towfmu.scenario.schema import scenario_to_dict
-from towfmu.studies.parameters import apply_to_scenario, closed_form_inputs, model_values
+from towfmu.studies.parameters import apply_to_scenario, closed_form_inputs
 from towfmu.studies.uncertainty import (
     FAILURE_REASONS,
     draw_samples,
@@ -148,7 +148,7 @@ def test_nominal_gains_evaluate_every_sample(tug) -> None:
     for i in np.nonzero(retuned == 2)[0][:3]:
         values = dict(zip(spec.parameters, X[i], strict=True))
         lead, trail = dict(tug.leading.coefficients()), dict(tug.trailing.coefficients())
-        for name, v in model_values(tug, values).items():
+        for name, v in values.items():  # model units, as drawn
             role, coef = name.split(".")
             (lead if role == "leading" else trail)[coef] = float(v)
         tow = tug.towline

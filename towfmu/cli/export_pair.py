@@ -42,7 +42,7 @@ def export_pair(args: argparse.Namespace) -> int:
     write_pair_fmu(system, step, out, args.fmu_dir)  # a PairFmuError: one line, exit 1
     print(
         f"wrote {out} ({out.stat().st_size / 1e6:.1f} MB): scenario {scenario.name}, 4 FMUs in one, internal step "
-        f"{step:g}, outputs {', '.join(pair_outputs(system))}"
+        f"{step:g}{' s' if scenario.is_si else ''}, outputs {', '.join(pair_outputs(system))}"
     )
     return EXIT_OK
 
@@ -59,7 +59,13 @@ def parser() -> CommandParser:
     )
     p.add_argument("scenario", metavar="SCENARIO", help="scenario JSON file (e.g. scenarios/unstable.json)")
     p.add_argument("--out", type=Path, default=None, help="the .fmu to write (default: ./<scenario>_pair.fmu)")
-    p.add_argument("--step-size", type=float, default=None, help="internal step [L/U] (default: the scenario's)")
+    p.add_argument(
+        "--step-size",
+        type=float,
+        default=None,
+        help="internal step, in the scenario's time unit (s for an SI scenario, L/U for the thesis' "
+        "form; default: the scenario's step size)",
+    )
     p.add_argument("--fmu-dir", type=Path, default=None, help=f"folder of the built FMUs (default {default_fmu_dir()})")
     return p
 

@@ -12,9 +12,10 @@ from numpy.typing import NDArray
 
 from towfmu.errors import ScenarioError
 from towfmu.names import STATE_ORDER
+from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 from towfmu.scenario import Controller, Scenario
 from towfmu.studies.crossing import crossings
-from towfmu.studies.parameters import AnalyticModel, model_values
+from towfmu.studies.parameters import AnalyticModel
 
 # --------------------------------------------------------------------------- linear and normal form
 
@@ -37,11 +38,11 @@ class LinearPrediction:
     frequency: float
     period: Optional[float]
 
-    def describe(self) -> str:
-        """One line."""
-        z = self.eigenvalue
-        per = f", period 2 pi/Im = {self.period:.6g}" if self.period else ""
-        return f"linear: critical eigenvalue {z.real:+.6g} {z.imag:+.6g}i (degree of stability {self.degree:+.4g}){per}"
+    def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
+        """One line (:func:`towfmu.presentation.nonlinear.linear_text`)."""
+        from towfmu.presentation.nonlinear import linear_text
+
+        return linear_text(self, units)
 
 
 def linear_prediction(scenario: Scenario) -> LinearPrediction:
@@ -62,10 +63,8 @@ def critical_time_constant(
     direction +1 for stable below / unstable above, -1 for the reverse; the shared crossing finder
     (:func:`towfmu.studies.crossing.crossings`) on a geometric grid of ``n`` points, to 1e-12."""
     tcs = np.geomspace(tc_range[0], tc_range[1], n)
-    # The model takes its base's units (seconds for an SI scenario); this function's TC is the model's.
-    per_model_unit = 1.0 / float(model_values(scenario, {"tc": 1.0})["tc"])
-    _, _, roots, sign, _ = crossings(AnalyticModel(scenario), {}, "tc", tcs * per_model_unit)
-    return [(float(r / per_model_unit), int(d)) for r, d in zip(roots, sign, strict=True)]
+    _, _, roots, sign, _ = crossings(AnalyticModel(scenario), {}, "tc", tcs)
+    return [(float(r), int(d)) for r, d in zip(roots, sign, strict=True)]
 
 
 def _multilinear(f: Any, h: float) -> tuple[Any, Any]:
@@ -184,14 +183,11 @@ class HopfPoint:
         w = abs(eigenvalue.imag) + self.c1.imag * r2
         return {k: v * r for k, v in self.mode.items()}, (2.0 * math.pi / w if w > 0.0 else math.nan)
 
-    def describe(self) -> str:
-        """One line."""
-        side = "below" if (self.l1 > 0) == (self.direction > 0) else "above"
-        what = "an unstable" if self.l1 > 0 else "a stable"
-        return (
-            f"Hopf point TC_crit = {self.tc:.6g} (period {self.period:.5g}): {self.kind}, first Lyapunov "
-            f"coefficient l1 = {self.l1:+.4g}; {what} cycle {side} TC_crit"
-        )
+    def describe(self, units: Units = NONDIMENSIONAL_UNITS) -> str:
+        """One line (:func:`towfmu.presentation.nonlinear.hopf_point_text`)."""
+        from towfmu.presentation.nonlinear import hopf_point_text
+
+        return hopf_point_text(self, units)
 
 
 def _mode_amplitudes(scenario: Scenario, q: NDArray) -> dict[str, float]:
