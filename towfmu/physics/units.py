@@ -215,15 +215,56 @@ for _k in KINDS.values():
     assert _k.si_unit in _SCALE_EXPONENTS, _k
 
 
+#: Kind of each field of a chain's towline addressed as ``towlines[j].<field>``.
+LINE_FIELD_KINDS: Dict[str, str] = {
+    "tension": "force",
+    "length": "length",
+    "attachment_leading": "length",
+    "attachment_trailing": "length",
+}
+
+
+def indexed_name(name: str):
+    """``("towlines", j, field)`` for ``towlines[j].<field>``, ``("ships", k, coefficient)`` for
+    ``ships[k].<coefficient>`` (0-based), None for any other name (the pair's names)."""
+    for prefix in ("towlines[", "ships["):
+        if name.startswith(prefix) and "]." in name:
+            index, rest = name[len(prefix) :].split("].", 1)
+            if index.isdigit():
+                return prefix[:-1], int(index), rest
+    return None
+
+
+def ship_index(ship) -> int:
+    """The 0-based index of a ship given as ``"leading"`` (0), ``"trailing"`` (1), ``"ships[k]"`` or k."""
+    if isinstance(ship, int):
+        return ship
+    if ship == "leading":
+        return 0
+    if ship == "trailing":
+        return 1
+    if ship.startswith("ships[") and ship.endswith("]") and ship[6:-1].isdigit():
+        return int(ship[6:-1])
+    raise KeyError(f"unknown ship {ship!r}")
+
+
 def parameter_kind(name: str) -> str:
     """The kind of a study parameter (``tension``, ``tc``, ``speed``, ``leading.Yv``, ``gain.k_v``,
-    ...): a key of :data:`KINDS`, or :data:`COEFFICIENT_KIND` for a ship coefficient."""
+    ``towlines[1].length``, ``ships[2].Nv``, ...): a key of :data:`KINDS`, or
+    :data:`COEFFICIENT_KIND` for a ship coefficient."""
     if name in PARAMETER_KINDS:
         return PARAMETER_KINDS[name]
     if name.startswith("gain."):
         return GAIN_KINDS[name[5:]]
     if name.startswith(("leading.", "trailing.")):
         return COEFFICIENT_KIND
+    parsed = indexed_name(name)
+    if parsed is not None:
+        group, _, rest = parsed
+        if group == "ships":
+            return COEFFICIENT_KIND
+        if rest in LINE_FIELD_KINDS:
+            return LINE_FIELD_KINDS[rest]
     raise KeyError(f"no kind for parameter {name!r}")
 
 
@@ -268,9 +309,10 @@ class Units:
     def from_user(self, value: float, kind: str) -> float:
         return value / self.factor(kind)
 
-    def own_length(self, ship: str) -> float:
-        """A ship's own length in the model's length unit (1 for the reference ship)."""
-        own = self.ship_lengths[0 if ship == "leading" else 1]
+    def own_length(self, ship) -> float:
+        """A ship's own length in the model's length unit (1 for the reference ship); ``ship`` is
+        ``"leading"``, ``"trailing"`` (ships[1]), ``"ships[k]"`` or the index k (0-based)."""
+        own = self.ship_lengths[ship_index(ship)]
         return own / self.scale.length
 
     def parameter_factor(self, name: str) -> float:
@@ -281,14 +323,16 @@ class Units:
             return self.factor(kind)
         if not self.si:
             return 1.0
-        ship, coefficient = name.split(".", 1)
+        ship, coefficient = name.rsplit(".", 1)
         return (1.0 / self.own_length(ship)) ** LENGTH_POWERS[coefficient]
 
     def parameter_unit(self, name: str) -> str:
         """The unit label of a study parameter (``-`` or ``1`` for a prime coefficient)."""
         kind = parameter_kind(name)
         if kind == COEFFICIENT_KIND:
-            return f"prime on the {name.split('.', 1)[0]} ship's length" if self.si else "-"
+            ship = name.rsplit(".", 1)[0]
+            own = f"{ship}'s" if ship.startswith("ships[") else f"the {ship} ship's"
+            return f"prime on {own} length" if self.si else "-"
         return self.unit(kind)
 
 
