@@ -228,15 +228,15 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
     from towfmu.linear.stability import stability_report, write_linear_json
 
     try:
-        if scenario.is_chain:  # the chain's verdict; margins and sensitivities: a pair's only for now
+        from towfmu.nonlinear.margins import attach_margins
+
+        if scenario.is_chain:  # the chain's verdict, margins and sensitivities
             from towfmu.linear.chain_stability import chain_stability_report
 
             report = chain_stability_report(scenario, args.linearize, **_system_options(args))
         else:
             report = stability_report(scenario, args.linearize, **_system_options(args))
-            from towfmu.nonlinear.margins import attach_margins
-
-            attach_margins(report, scenario)
+        attach_margins(report, scenario)
     except FmuMissingError as exc:
         hint = "" if "build" in str(exc) else f" (run {build_command()} to build the FMUs)"
         print_error(f"{exc}{hint}")

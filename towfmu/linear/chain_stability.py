@@ -60,8 +60,8 @@ class ChainStabilityReport:
     extraction: Optional[object] = None  # towfmu.linear.extract.LinearModel
     scale: Optional[Scale] = None
     warnings: tuple = ()
-    margins: None = None  # the pair's margins: not for a chain yet (PAIR_ONLY)
-    sensitivities: None = None
+    margins: Optional[object] = None  # towfmu.nonlinear.margins.Margins, attached by the caller
+    sensitivities: Optional[object] = None  # towfmu.studies.sensitivity.Sensitivities, attached by the caller
 
     @property
     def n_ships(self) -> int:
@@ -100,8 +100,9 @@ class ChainStabilityReport:
                 for c in self.classical
             ],
             "classical_stable": self.classical_stable,
-            "not_analysed": PAIR_ONLY,
         }
+        if self.margins is None:
+            out["not_analysed"] = PAIR_ONLY
         if self.scale is not None:
             per_second = self.scale.factor("1/s")
             out["reference_length_m"] = self.scale.length
@@ -120,6 +121,10 @@ class ChainStabilityReport:
                 "wall_time_s": x.wall_time,
             }
         out["warnings"] = [w.to_json_dict() for w in self.warnings]
+        if self.margins is not None:
+            out["margins"] = self.margins.to_json_dict()  # type: ignore[attr-defined]
+        if self.sensitivities is not None:
+            out["sensitivities"] = self.sensitivities.to_json_dict()  # type: ignore[attr-defined]
         return out
 
     def format(self) -> str:
@@ -150,7 +155,12 @@ class ChainStabilityReport:
             lines.append("=> the classical criteria call every towed ship stable; the coupled chain is UNSTABLE")
         else:
             lines.append(f"=> coupled verdict: {a.verdict}; classical verdict (every towed ship): {classical}")
-        lines.append(f"note: {PAIR_ONLY}")
+        if self.sensitivities is not None:
+            lines.append(self.sensitivities.format(top=8))  # type: ignore[attr-defined]
+        if self.margins is not None:
+            lines.append(self.margins.format())  # type: ignore[attr-defined]
+        else:
+            lines.append(f"note: {PAIR_ONLY}")
         return "\n".join(lines)
 
 

@@ -47,6 +47,7 @@ __all__ = [
     "compute_margins",
     "format_change",
     "format_value",
+    "chain_least_damped_mode",
     "least_damped_mode",
     "scan_grid",
 ]
@@ -64,11 +65,17 @@ def format_value(name: str, value: float, digits: int = 4) -> str:
     return parameter_value_text(name, value, NONDIMENSIONAL_UNITS, digits)
 
 
+def _is_attachment(name: str) -> bool:
+    from towfmu.studies.parameters import parameter
+
+    return parameter(name).line_field in ("attachment_leading", "attachment_trailing")
+
+
 def scan_grid(name: str, value: float, own_length: float = 1.0) -> NDArray[np.float64]:
     """The scan of one parameter around its scenario value [model units]: geometric over [v/20, 20 v]
-    for TC, T, l; the attachment range [0, own_length] (the ship's own length in L, 1 for the thesis'
-    ships) for xp1, xp2. Strictly increasing, SCAN_POINTS."""
-    if name in ("xp1", "xp2"):
+    for TC, T, l (every line's); the attachment range [0, own_length] (the ship's own length in L, 1
+    for the thesis' ships) for xp1, xp2 and a chain's attachments. Strictly increasing, SCAN_POINTS."""
+    if _is_attachment(name):
         return np.linspace(0.0, own_length, SCAN_POINTS)
     return np.geomspace(value / RANGE_FACTOR, value * RANGE_FACTOR, SCAN_POINTS)
 
@@ -174,6 +181,7 @@ class Margins:
     hopf: Optional[HopfMargin]
     notes: list[str] = field(default_factory=list)
     units: Units = NONDIMENSIONAL_UNITS
+    n_ships: int = 2
 
     @property
     def sentence(self) -> str:
@@ -204,6 +212,24 @@ def least_damped_mode(matrix: NDArray[np.float64]) -> LeastDampedMode:
         time_constant=1.0 / abs(z.real) if z.real != 0.0 else None,
         ship=ship,
         share={k: float(v) for k, v in m.share.items()},
+    )
+
+
+def chain_least_damped_mode(matrix: NDArray[np.float64]) -> LeastDampedMode:
+    """The least-damped mode of a chain's 4N x 4N (:func:`towfmu.names.chain_state_order`):
+    ``ship`` is ``"ship k"`` (1 = leading), the one that moves most; ``share`` per ship."""
+    from towfmu.linear.chain_eigen import chain_eigen_analysis
+
+    m = chain_eigen_analysis(matrix).critical_mode
+    lam = complex(m.eigenvalue)
+    z = complex(lam.real, abs(lam.imag))
+    return LeastDampedMode(
+        eigenvalue=z,
+        damping_ratio=float(m.damping_ratio),
+        period=2.0 * math.pi / z.imag if z.imag > 0.0 else None,
+        time_constant=1.0 / abs(z.real) if z.real != 0.0 else None,
+        ship=f"ship {m.dominant_ship}",
+        share={f"ship {k + 1}": float(v) for k, v in enumerate(m.ship_share)},
     )
 
 
@@ -247,18 +273,29 @@ def compute_margins(
     parameters: tuple[str, ...] = MARGIN_PARAMETERS,
     hopf: bool = True,
 ) -> Margins:
-    """The margins of ``scenario`` (a :class:`towfmu.scenario.Scenario`) on the closed form.
+    """The margins of ``scenario`` (a :class:`towfmu.scenario.Scenario`, a pair or a chain) on the
+    closed form.
 
     parameters: which of :data:`MARGIN_PARAMETERS` (``tc`` is skipped for a controller given by
-    fixed gains); hopf: also the nearest Hopf
-    point's type and the normal-form basin edge (TC controllers). Nondimensional throughout.
+    fixed gains); a chain's default is every line's tension, length and attachment points by
+    their indexed names (:func:`towfmu.studies.parameters.scenario_parameters`); hopf: also the
+    nearest Hopf point's type and the normal-form basin edge (TC controllers; a pair only).
+    Nondimensional throughout.
     """
-    from towfmu.linear.stability import analytic_jacobian
-    from towfmu.studies.parameters import AnalyticModel, attachment_limit, base_value
+    from towfmu.studies.parameters import (
+        AnalyticModel,
+        attachment_limit,
+        base_value,
+        scenario_jacobian,
+        scenario_parameters,
+    )
 
+    chain = scenario.n_ships > 2
+    if chain and parameters == MARGIN_PARAMETERS:
+        parameters = tuple(["tc"] + [n for n in scenario_parameters(scenario) if n != "tc"])
     model = AnalyticModel(scenario)
-    A = analytic_jacobian(scenario)
-    mode = least_damped_mode(A)
+    A = scenario_jacobian(scenario)
+    mode = chain_least_damped_mode(A) if chain else least_damped_mode(A)
     degree = float(mode.eigenvalue.real)
     verdict = "stable" if degree < -1e-9 else "unstable" if degree > 1e-9 else "marginal"
     notes = []
@@ -268,21 +305,24 @@ def compute_margins(
         if value is None:
             notes.append("the controller is given by fixed gains: no TC margin (see the gains' sensitivities)")
             continue
-        own = attachment_limit(scenario, name) if name in ("xp1", "xp2") else 1.0
+        own = attachment_limit(scenario, name) if _is_attachment(name) else 1.0
         out[name] = _margin(model, name, float(value), own)
     hp = None
-    if hopf and "tc" in out:
+    if chain and hopf and "tc" in out:
+        notes.append("no normal form (Hopf type, basin edge) for a chain yet: see towfmu limit-cycle")
+    elif hopf and "tc" in out:
         try:
             hp = _hopf(scenario, out["tc"], mode.eigenvalue, degree)
         except Exception as exc:  # the normal form is a refinement: say why it is missing, keep the margins
             notes.append(f"no normal form at the nearest Hopf point: {exc}")
-    return Margins(scenario.name, degree, verdict, out, mode, hp, notes, scenario.user_units)
+    return Margins(scenario.name, degree, verdict, out, mode, hp, notes, scenario.user_units, scenario.n_ships)
 
 
 def attach_margins(report: Any, scenario: Any) -> Any:
     """Set ``report.margins`` (:func:`compute_margins`) and ``report.sensitivities``
     (:func:`towfmu.studies.sensitivity.sensitivities`) of a
-    :class:`~towfmu.linear.stability.StabilityReport`; returns the report."""
+    :class:`~towfmu.linear.stability.StabilityReport` (or a chain's
+    :class:`~towfmu.linear.chain_stability.ChainStabilityReport`); returns the report."""
     from towfmu.studies.sensitivity import sensitivities
 
     report.margins = compute_margins(scenario)

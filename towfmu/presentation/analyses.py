@@ -33,6 +33,7 @@ __all__ = [
     "margins_text",
     "mode_json",
     "mode_text",
+    "phrases",
     "sensitivities_json",
     "sensitivities_text",
     "sensitivity_json",
@@ -46,6 +47,35 @@ PHRASES = {
     "xp1": ("moving the leading ship's towing point aft past {}", "moving the leading ship's towing point forward past {}"),
     "xp2": ("moving the trailing ship's towing point forward past {}", "moving the trailing ship's towing point aft past {}"),
 }  # fmt: skip
+
+
+def _ordinal(k: int) -> str:
+    words = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth", "tenth")
+    return words[k] if k < len(words) else f"{k + 1}th"
+
+
+def phrases(name: str, n_ships: int = 2) -> tuple[str, str]:
+    """How a change of a margin's parameter reads, (increasing past, decreasing below): the pair's
+    :data:`PHRASES`; on a chain every line and ship said by its place ("lengthening the second
+    towline past {}", "moving the third ship's towing point forward past {}"). Indexed names
+    ``towlines[j].<field>`` (0-based) as :mod:`towfmu.studies.parameters` shows them."""
+    from towfmu.physics.units import indexed_name
+
+    pair_field = {"tension": "tension", "length": "length", "xp1": "attachment_leading", "xp2": "attachment_trailing"}
+    parsed = indexed_name(name)
+    if parsed is None and (n_ships <= 2 or name not in pair_field):
+        return PHRASES[name]
+    j, line_field = (parsed[1], parsed[2]) if parsed is not None else (0, pair_field[name])
+    line = f"the {_ordinal(j)} towline"
+    if line_field == "tension":
+        return f"raising {line}'s tension past {{}}", f"lowering {line}'s tension below {{}}"
+    if line_field == "length":
+        return f"lengthening {line} past {{}}", f"shortening {line} below {{}}"
+    if line_field == "attachment_leading":  # xa aft of amidships on ship j: the towing hook
+        ship = f"the {_ordinal(j)} ship's towing hook"
+        return f"moving {ship} aft past {{}}", f"moving {ship} forward past {{}}"
+    ship = f"the {_ordinal(j + 1)} ship's towing point"  # xf forward of amidships on ship j + 1
+    return f"moving {ship} forward past {{}}", f"moving {ship} aft past {{}}"
 
 
 def format_change(x: Optional[float]) -> str:
@@ -110,7 +140,7 @@ def margin_json(m: Any, units: Units = NONDIMENSIONAL_UNITS) -> dict[str, Any]:
     unit = (
         units.parameter_unit(m.parameter)
         if units.si
-        else {"tc": "T", "length": "L", "xp1": "L", "xp2": "L"}.get(m.parameter, "")
+        else {"tc": "T", "length": "L", "xp1": "L", "xp2": "L"}.get(m.parameter, parameter_unit_text(m.parameter))
     )
     return {
         "parameter": m.parameter,
@@ -131,6 +161,11 @@ def _eigenvalue_text(z: complex, units: Units) -> str:
     return f"({text}) 1/s" if units.si else text
 
 
+def _who(ship: str) -> str:
+    """``"the leading ship"`` (a pair's role) or ``"ship 2"`` (a chain's, 1 = leading)."""
+    return f"the {ship} ship" if ship in ("leading", "trailing") else ship
+
+
 def mode_text(mode: Any, units: Units = NONDIMENSIONAL_UNITS) -> str:
     """The least-damped mode in one line."""
     per = (
@@ -140,7 +175,7 @@ def mode_text(mode: Any, units: Units = NONDIMENSIONAL_UNITS) -> str:
     )
     return (
         f"least-damped mode {_eigenvalue_text(mode.eigenvalue, units)}: damping ratio {mode.damping_ratio:.4g}{per}; "
-        f"the {mode.ship} ship moves most ({mode.share.get(mode.ship, 0.0):.0%} of the mode)"
+        f"{_who(mode.ship)} moves most ({mode.share.get(mode.ship, 0.0):.0%} of the mode)"
     )
 
 
@@ -196,20 +231,23 @@ def hopf_json(h: Any, units: Units = NONDIMENSIONAL_UNITS) -> dict[str, Any]:
 
 def margins_sentence(m: Any, units: Units = NONDIMENSIONAL_UNITS) -> str:
     """The margins in one sentence."""
-    phrases = []
+    said = []
+    n_ships = getattr(m, "n_ships", 2)
     for g in m.margins.values():
-        up, down = PHRASES[g.parameter]
+        up, down = phrases(g.parameter, n_ships)
         for c, phrase in ((g.above, up), (g.below, down)):
             if c is not None:
                 text = parameter_value_text(g.parameter, c.value, units)
-                phrases.append(phrase.format(f"{text} ({format_change(c.change)})"))
+                if n_ships > 2:  # the phrase names the line or ship: the value alone
+                    text = text.split(" = ", 1)[1]
+                said.append(phrase.format(f"{text} ({format_change(c.change)})"))
     if m.verdict == "marginal":
         return "marginal: the tow sits on the stability boundary (degree of stability within 1e-9 of zero)"
     target = "unstable" if m.verdict == "stable" else "stable"
-    names = ", ".join(SYMBOLS[n] for n in m.margins)
-    if not phrases:
+    names = ", ".join(SYMBOLS.get(n, n) for n in m.margins)
+    if not said:
         return f"{m.verdict}; no change of {names} alone within the ranges scanned makes it {target}"
-    body = phrases[0] if len(phrases) == 1 else ", ".join(phrases[:-1]) + " or " + phrases[-1]
+    body = said[0] if len(said) == 1 else ", ".join(said[:-1]) + " or " + said[-1]
     return f"{m.verdict}; {body} makes it {target}"
 
 
@@ -271,6 +309,7 @@ def sensitivity_json(s: Any, units: Units = NONDIMENSIONAL_UNITS) -> dict[str, A
 def sensitivities_text(sens: Any, units: Units = NONDIMENSIONAL_UNITS, top: Optional[int] = None) -> str:
     """A text table of the ``top`` most influential parameters (all if None)."""
     rows = sens.ranked if top is None else sens.ranked[:top]
+    w = max([18] + [len(s.name) for s in rows])
     D = sens.degree_of_stability * units.factor("rate")
     head = f"D = {D:.6g}{unit_suffix('rate', units)}" if units.si else f"D = {D:.6g}"
     lines = [
@@ -279,18 +318,18 @@ def sensitivities_text(sens: Any, units: Units = NONDIMENSIONAL_UNITS, top: Opti
     ]
     if units.si:
         lines.append(
-            f"  {'parameter':<18} {'value':>12} {'unit':<8} {'dD/dp':>13} {'elasticity':>11}  increasing it is"
+            f"  {'parameter':<{w}} {'value':>12} {'unit':<8} {'dD/dp':>13} {'elasticity':>11}  increasing it is"
         )
         for s in rows:
             v = s.value * units.parameter_factor(s.name)
             d = s.derivative * _derivative_factor(s.name, units)
             lines.append(
-                f"  {s.name:<18} {v:12.5g} {_param_unit(s.name, units):<8} {d:13.5e} {s.elasticity:11.4g}  {s.effect()}"
+                f"  {s.name:<{w}} {v:12.5g} {_param_unit(s.name, units):<8} {d:13.5e} {s.elasticity:11.4g}  {s.effect()}"
             )
     else:
-        lines.append(f"  {'parameter':<18} {'value':>12} {'dD/dp':>13} {'elasticity':>11}  increasing it is")
+        lines.append(f"  {'parameter':<{w}} {'value':>12} {'dD/dp':>13} {'elasticity':>11}  increasing it is")
         for s in rows:
-            lines.append(f"  {s.name:<18} {s.value:12.5g} {s.derivative:13.5e} {s.elasticity:11.4g}  {s.effect()}")
+            lines.append(f"  {s.name:<{w}} {s.value:12.5g} {s.derivative:13.5e} {s.elasticity:11.4g}  {s.effect()}")
     lines += [f"  note: {n}" for n in sens.notes]
     return "\n".join(lines)
 

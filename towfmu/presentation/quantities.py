@@ -75,7 +75,9 @@ def rate_text(value: float, units: Units = NONDIMENSIONAL_UNITS, fmt: str = ".6e
 def parameter_unit_text(name: str, units: Units = NONDIMENSIONAL_UNITS) -> str:
     """The unit a parameter's value is written with in sentences ("" for none)."""
     if not units.si:
-        return _ND_TEXT_UNITS.get(name, "")
+        if name in _ND_TEXT_UNITS:
+            return _ND_TEXT_UNITS[name]
+        return "L" if parameter_kind(name) == "length" else ""
     if parameter_kind(name) == "coefficient":
         return ""
     return units.parameter_unit(name)

@@ -93,6 +93,7 @@ __all__ = [
     "display_name",
     "line_parameter",
     "ordinal",
+    "scenario_jacobian",
     "scenario_parameters",
     "get_model",
     "known_parameters_text",
@@ -438,6 +439,17 @@ def closed_form_matrices(inputs: Mapping[str, Any]) -> NDArray[np.float64]:
     if "ships" in inputs:
         return chain_matrix(**inputs)
     return coupled_matrix(**inputs)
+
+
+def scenario_jacobian(scenario: Any) -> NDArray[np.float64]:
+    """The closed-form Jacobian of a pair (8x8, the thesis' order) or a chain (4N x 4N)."""
+    if scenario.n_ships == 2:
+        from towfmu.linear.stability import analytic_jacobian
+
+        return analytic_jacobian(scenario)
+    from towfmu.linear.chain_stability import chain_analytic_jacobian
+
+    return chain_analytic_jacobian(scenario)
 
 
 def critical_eigenvalue(matrices: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

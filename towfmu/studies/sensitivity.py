@@ -37,7 +37,7 @@ from typing import Any, Optional
 import numpy as np
 from numpy.typing import NDArray
 
-from towfmu.linear.closed_form import GAIN_ORDER, coupled_matrix
+from towfmu.linear.closed_form import GAIN_ORDER
 from towfmu.physics.ships import HULL_COEFFICIENT_NAMES, RUDDER_COEFFICIENT_NAMES
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 from towfmu.presentation import analyses as text
@@ -64,7 +64,17 @@ _WEIGHTS = np.array([1.0, -8.0, 8.0, -1.0]) / 12.0
 
 
 def sensitivity_parameters(scenario: Any) -> list[str]:
-    """Every parameter of the scenario's closed form, in a fixed order (see the module docstring)."""
+    """Every parameter of the scenario's closed form, in a fixed order (see the module docstring);
+    a chain's by their indexed names: every ship's coefficients, every line's tension, length and
+    attachments, the speed, TC and the gains."""
+    if scenario.n_ships > 2:
+        from towfmu.studies.parameters import scenario_parameters
+
+        names = scenario_parameters(scenario, coefficients=True)
+        ships = [n for n in names if n.startswith("ships[")]
+        lines = [n for n in names if n.startswith("towlines[")]
+        names = ships + lines + ["speed"] + (["tc"] if "tc" in names else [])
+        return names + [f"gain.{g}" for g in GAIN_ORDER]
     hull = [c for c in HULL_COEFFICIENT_NAMES if c != "u"]
     names = [f"leading.{c}" for c in hull + list(RUDDER_COEFFICIENT_NAMES)]
     names += [f"trailing.{c}" for c in hull]
@@ -90,8 +100,9 @@ def _value(scenario: Any, name: str) -> float:
 
 
 def matrix_at(scenario: Any, name: str, values: NDArray[np.float64]) -> NDArray[np.float64]:
-    """The closed-form 8x8 with parameter ``name`` set to each of ``values`` (k,) -> (k, 8, 8)."""
-    from towfmu.studies.parameters import closed_form_inputs
+    """The closed-form matrix with parameter ``name`` set to each of ``values`` (k,) -> (k, 8, 8)
+    (a chain's (k, 4N, 4N))."""
+    from towfmu.studies.parameters import closed_form_inputs, closed_form_matrices
 
     values = np.asarray(values, dtype=float)
     if name == "speed":
@@ -101,8 +112,9 @@ def matrix_at(scenario: Any, name: str, values: NDArray[np.float64]) -> NDArray[
         K = np.broadcast_to(np.asarray(inputs["gains"], dtype=float), values.shape + (4,)).copy()
         K[..., GAIN_ORDER.index(name[5:])] = values
         inputs["gains"] = K
-        return coupled_matrix(**inputs)
-    return np.broadcast_to(coupled_matrix(**closed_form_inputs(scenario, {name: values})), values.shape + (8, 8))
+        return closed_form_matrices(inputs)
+    A = closed_form_matrices(closed_form_inputs(scenario, {name: values}))
+    return np.broadcast_to(A, values.shape + A.shape[-2:])
 
 
 def speed_matrices(scenario: Any, s: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -114,10 +126,13 @@ def speed_matrices(scenario: Any, s: NDArray[np.float64]) -> NDArray[np.float64]
     and the rates per the new L/U are s times the scenario's.
     """
     from towfmu.physics.units import GAIN_KINDS, speed_power
-    from towfmu.studies.parameters import closed_form_inputs
+    from towfmu.studies.parameters import closed_form_inputs, closed_form_matrices, line_parameter
 
     s = np.asarray(s, dtype=float)
-    values = {"tension": scenario.towline.tension * s ** -speed_power("force")}
+    values = {
+        line_parameter(j, "tension").name: t.tension * s ** -speed_power("force")
+        for j, t in enumerate(scenario.towlines)
+    }
     tc = scenario.controller.time_constant
     if tc is not None:
         values["tc"] = tc * s ** -speed_power("time")
@@ -126,7 +141,7 @@ def speed_matrices(scenario: Any, s: NDArray[np.float64]) -> NDArray[np.float64]
         k = np.asarray(inputs["gains"], dtype=float)
         powers = np.array([speed_power(GAIN_KINDS[g]) for g in GAIN_ORDER], dtype=float)
         inputs["gains"] = k * s[..., None] ** -powers
-    return s[..., None, None] * coupled_matrix(**inputs)
+    return s[..., None, None] * closed_form_matrices(inputs)
 
 
 def _step(value: float) -> float:
@@ -222,9 +237,9 @@ class Sensitivities:
 def sensitivities(scenario: Any, parameters: Optional[list[str]] = None) -> Sensitivities:
     """The sensitivities of the degree of stability of ``scenario``'s closed form to
     ``parameters`` (default :func:`sensitivity_parameters`), ranked by |elasticity|."""
-    from towfmu.linear.stability import analytic_jacobian
+    from towfmu.studies.parameters import scenario_jacobian
 
-    A = analytic_jacobian(scenario)
+    A = scenario_jacobian(scenario)
     pair = critical_eigenpair(A)
     lam, _, _, gap = pair
     D = lam.real
