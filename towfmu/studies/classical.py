@@ -19,8 +19,21 @@ def classical_stable(base: Scenario, values: Mapping[str, ArrayLike]) -> NDArray
     """The classical criteria's verdict (True: both hold) at a batch of points (broadcast).
 
     The criteria depend on T, l, xp2 and the trailing ship only; other parameters are ignored.
+    A chain's: every towed ship's criteria hold (:func:`towfmu.linear.chain_criteria.chain_classical_criteria`,
+    each ship between its line ahead and its line astern).
     """
     from towfmu.linear.criteria import classical_criteria_arrays
+
+    if base.n_ships > 2:
+        from towfmu.linear.chain_criteria import chain_classical_criteria
+        from towfmu.studies.parameters import closed_form_inputs
+
+        inputs = closed_form_inputs(base, values)
+        rows = chain_classical_criteria(inputs["ships"], inputs["tensions"], inputs["lengths"], inputs["xa"],
+                                        inputs["xf"])  # fmt: skip
+        stable = np.logical_and.reduce(np.broadcast_arrays(*(np.asarray(c.stable) for c in rows)))
+        shape = np.broadcast_shapes(*(np.shape(v) for v in values.values())) if values else ()
+        return np.broadcast_to(stable, np.broadcast_shapes(shape, np.shape(stable)))
 
     trail: dict[str, Any] = dict(base.trailing.coefficients(), name="trailing")
     geo = {"tension": base.towline.tension, "length": base.towline.length, "xp2": base.towline.attachment_trailing}

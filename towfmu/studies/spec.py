@@ -402,6 +402,8 @@ def _build_base(spec_name: str, value: Any, base_dir: Optional[Path], fixed: Map
                 axes: Sequence[Axis]) -> Scenario:  # fmt: skip
     d, where = base_scenario_dict(value, base_dir)
     d["name"] = spec_name
+    if isinstance(d.get("ships"), list):  # a chain (or a pair as a list): a complete scenario
+        return _build_chain_base(d, where, fixed)
     if "units" in d and "ships" not in d:
         raise ScenarioError("base.ships", "missing: an SI base gives both ships")
     d.setdefault("ships", dict(_DEFAULT_SHIPS))
@@ -429,6 +431,24 @@ def _build_base(spec_name: str, value: Any, base_dir: Optional[Path], fixed: Map
     except ScenarioError as exc:
         suffix = where[len("base") :]
         raise ScenarioError(f"base.{exc.field}", f"{exc.reason}{suffix}") from None
+    return scenario
+
+
+def _build_chain_base(d: dict, where: str, fixed: Mapping[str, float]) -> Scenario:
+    """A base written with a list of ships (a chain, issue 20): parsed as it is (it must be a
+    complete scenario), then ``fixed`` (in its units) applied through the parameter registry."""
+    from towfmu.studies.parameters import apply_to_scenario, model_values
+
+    d.setdefault("simulation", dict(_DEFAULT_SIMULATION))
+    suffix = where[len("base") :]
+    try:
+        scenario = parse_scenario(d, origin="<study base>")
+        check_gains(scenario)
+        if fixed:
+            scenario = apply_to_scenario(scenario, {k: float(v) for k, v in model_values(scenario, fixed).items()})
+    except ScenarioError as exc:
+        field = exc.field if exc.field.startswith(("fixed", "parameter")) else f"base.{exc.field}"
+        raise ScenarioError(field, f"{exc.reason}{suffix}") from None
     return scenario
 
 
