@@ -204,7 +204,9 @@ def _number(text: str, field: str) -> float:
 
 
 def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
-    given = _overrides(load_scenario(args.scenario), args)
+    loaded = load_scenario(args.scenario)
+    loaded.require_pair("towfmu limit-cycle")  # the normal form and the cycles: a pair's for now
+    given = _overrides(loaded, args)
     units = given.user_units
     ft, fl = units.factor("time"), units.factor("length")
     scenario = nondimensional_twin(given)  # the runs in the model's units; the boundary converts

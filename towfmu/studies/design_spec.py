@@ -331,6 +331,7 @@ def parse_design_spec(data: Any, origin: str = "<dict>", base_dir: Optional[Path
                 ranged.append(key)
     uncertainty = _uncertainty(env["uncertainty"], "envelope.uncertainty", base_dir) if "uncertainty" in env else None
     base = _base(obj.get("base"), base_dir, given)
+    base.require_pair("towfmu design")  # the envelope and the effort read a pair's line and ships
     # The boundary: the envelope, the effort's TC and the decay were read in the base's units.
     units = base.user_units
     given = {k: v / units.factor(ENVELOPE_KINDS[k]) for k, v in given.items()}
