@@ -35,8 +35,10 @@ def test_run_prints_the_chains_verdict(fmu_dir, tmp_path, capsys) -> None:
     text = capsys.readouterr().out
     assert "linearised the chain of 3 ships" in text and "=> coupled verdict: stable" in text
     assert "ship 2 (between its line ahead and its line astern" in text and "ship 3 (behind its line" in text
-    assert "least-damped mode: ship 3 moves most" in text and "pair only for now" in text
+    assert "least-damped mode: ship 3 moves most" in text and "pair only for now" not in text
+    assert "shortening the second towline below 1.088 L" in text  # the chain's margins (chain-studies)
     linear = json.loads((out / "linear.json").read_text())
+    assert "towlines[1].length" in linear["margins"]["parameters"] and linear["sensitivities"]["ranked"]
     assert linear["n_ships"] == 3 and linear["verdict"] == "stable" and linear["max_abs_difference"] < 1e-8
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header == ["time", *chain_signal_names(3)]
