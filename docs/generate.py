@@ -98,6 +98,43 @@ def chain3_verdict() -> str:
 
 
 @generator
+def tandem_tow_answer() -> str:
+    """docs/tandem-tows.md: the tug and two barges (scenarios/tandem_tow.json) in SI: verdict, the unit
+    that moves most in the least-damped mode, the margins in words, the top sensitivities and a combined fix."""
+    from towfmu.nonlinear.margins import compute_margins
+    from towfmu.scenario import load_scenario
+    from towfmu.studies.parameters import AnalyticModel, model_values
+    from towfmu.studies.sensitivity import sensitivities
+
+    sc = load_scenario(SCENARIOS / "tandem_tow.json")
+    m = compute_margins(sc)
+    u = sc.user_units
+    mode = m.mode
+    shares = ", ".join(f"{k} {v:.0%}" for k, v in mode.share.items())
+    names = {f"ship {k + 1}": s.name for k, s in enumerate(sc.ships)}
+    sens = sensitivities(sc)
+    top = [r for r in sens.ranked if r.name != "speed"][:6]
+    rows = ["| parameter | value | elasticity | increasing it is |", "|---|---|---|---|"]
+    for r in top:
+        rows.append(f"| `{r.name}` | {r.value * u.parameter_factor(r.name):.5g} | {r.elasticity:.3g} | {r.effect()} |")
+    model = AnalyticModel(sc)
+    fix = {"towlines[1].tension": 50000.0, "towlines[1].attachment_trailing": 45.0}
+    d_fix = float(model.degree(model_values(sc, fix))) * u.factor("rate")
+    return "\n".join([
+        f"- verdict: **{m.verdict}**, degree of stability {m.degree_of_stability * u.factor('rate'):+.4g} 1/s "
+        f"(e-folding time {mode.time_constant * u.factor('time'):.0f} s), period {mode.period * u.factor('time'):.0f} s;",
+        f"- the least-damped mode moves {mode.ship} ({names[mode.ship]}) most: {shares};",
+        f"- margins, each parameter alone: {m.sentence};",
+        f"- a combined change: line 2 at 50 kN (a drogue on barge B adding 20 kN) with barge B's bridle apex "
+        f"45 m forward of its midships gives {d_fix:+.4g} 1/s ({'stable' if d_fix < 0 else 'unstable'}).",
+        "",
+        "Most influential parameters (the tow's speed left out; elasticity = % change of |D| per % change):",
+        "",
+        *rows,
+    ]) + "\n"  # fmt: skip
+
+
+@generator
 def appendix_m_case() -> str:
     """Appendix M's case (T = 0.01, l = 1.8541, xp2 = 0.5, TC = 2): classical against coupled."""
     from towfmu.api import load_scenario
