@@ -179,7 +179,39 @@ def test_pair_only_commands_refuse_a_chain_in_one_line(tmp_path, capsys) -> None
     from towfmu.cli.main import main
 
     chain = str(SCENARIOS / "tandem_tow.json")
-    for argv, what in ((["limit-cycle", chain], "towfmu limit-cycle"), (["uncertainty", chain], "uncertainty")):
+    for argv, what in ((["limit-cycle", chain], "towfmu limit-cycle"),):
         assert main([*argv, "--out", str(tmp_path / argv[0])]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("error: ships: a chain of 3 ships") and what in err[0]
+
+
+def test_uncertainty_of_a_chain_samples_every_ships_coefficients() -> None:
+    from towfmu.studies.uncertainty import SampleModel, UncertaintySpec, run_uncertainty
+
+    sc = load_scenario(SCENARIOS / "chain3.json")
+    res = run_uncertainty(sc, UncertaintySpec(samples=300, seed=3), tc_samples=0, sobol_n=None, region=None)
+    names = res.spec.parameters
+    assert len(names) == 10 + 8 + 8 and "ships[2].Nv" in names and "ships[0].Ndelta" in names
+    assert res.nominal_degree == pytest.approx(_degree(sc), abs=1e-13)
+    # one sample against the closed form called directly
+    values = {"ships[2].Nv": np.array([-0.03]), "ships[1].Yv": np.array([-0.2])}
+    got = SampleModel(sc).degree(values)[0]
+    assert got == pytest.approx(_degree(apply_to_scenario(sc, {k: v[0] for k, v in values.items()})), abs=1e-13)
+
+
+def test_design_of_a_chain_uses_the_chains_plants() -> None:
+    from towfmu.studies.design import PlantSet, plant_inputs
+    from towfmu.studies.design_spec import parse_design_spec
+
+    spec = parse_design_spec({"base": str(SCENARIOS / "chain3.json"), "envelope": {"tension": [0.015, 0.03]},
+                              "effort": {"pole_placement_time_constant": 1.0}})  # fmt: skip
+    plants = PlantSet(plant_inputs(spec))
+    tensions = spec.axes["tension"]
+    assert plants.size == len(tensions) >= 2 and plants.A0.shape[-1] == 12
+    gains = np.array([1.0, 2.0, 3.0, 0.5])
+    for i, t in enumerate(tensions):
+        lines = [dataclasses.replace(spec.base.towlines[0], tension=t), spec.base.towlines[1]]
+        sc = spec.base.with_changes(towlines=tuple(lines))
+        from towfmu.linear.chain_stability import chain_analytic_jacobian
+
+        assert np.allclose(plants.matrices(gains)[i], chain_analytic_jacobian(sc, gains), atol=1e-14)

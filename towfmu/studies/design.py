@@ -31,7 +31,6 @@ from towfmu.control.effort import EFFORT_INITIAL_CONDITIONS, Effort, closed_loop
 from towfmu.control.gains import pole_placement_gains
 from towfmu.control.plant import rudder_arrays
 from towfmu.errors import ScenarioError
-from towfmu.linear.closed_form import coupled_matrix
 from towfmu.names import GAIN_NAMES, STATE_ORDER
 from towfmu.studies.design_spec import ENVELOPE_PARAMETERS, DesignSpec
 
@@ -66,25 +65,35 @@ def plant_inputs(spec: DesignSpec, factors: Optional[Mapping[str, NDArray]] = No
     ``(n_tension, n_length, n_xp1, n_xp2, n_speed, n_samples)`` (n_samples = 1 without uncertainty).
 
     factors: ``"leading.Yv"`` -> multiplicative factors (n_samples,), default the spec's
-    uncertainty (index 0 the nominal ship).
+    uncertainty (index 0 the nominal ship). A chain's base (N > 2) gives
+    :func:`towfmu.linear.chain.chain_matrix`'s inputs: the envelope's tension, length and
+    attachments are those of the first line (``towlines[0]``), the other lines keep the base's, the
+    speed is every ship's, factors may name any ship (``ships[2].Nv``).
     """
+    from towfmu.studies.parameters import parameter
+
     axes = [spec.axes[k] for k in ENVELOPE_PARAMETERS]
     if factors is None and spec.uncertainty is not None:
         factors = spec.uncertainty.factors()
     n_s = 1 if not factors else len(next(iter(factors.values())))
     grids = np.meshgrid(*axes, np.arange(n_s), indexing="ij", sparse=True)
     T, L, xp1, xp2, u = grids[:5]
-    ships = {}
-    for role, ship in (("leading", spec.base.leading), ("trailing", spec.base.trailing)):
-        c: dict[str, Any] = dict(ship.coefficients(), name=role)
+    base = spec.base
+    ships = []
+    for k, ship in enumerate(base.ships):
+        c: dict[str, Any] = dict(ship.coefficients(), name="leading" if k == 0 else "trailing" if k == 1 else f"ships[{k}]")
         for name, f in (factors or {}).items():
-            r, coef = name.split(".", 1)
-            if r == role:
-                c[coef] = c[coef] * np.asarray(f, dtype=float).reshape((1,) * 5 + (-1,))
+            p = parameter(name)
+            if p.ship_index == k:
+                c[p.coefficient or ""] = c[p.coefficient or ""] * np.asarray(f, dtype=float).reshape((1,) * 5 + (-1,))
         c["u"] = u
-        ships[role] = c
-    return {"leading": ships["leading"], "trailing": ships["trailing"], "tension": T, "length": L,
-            "xp1": xp1, "xp2": xp2}  # fmt: skip
+        ships.append(c)
+    if base.n_ships == 2:
+        return {"leading": ships[0], "trailing": ships[1], "tension": T, "length": L,
+                "xp1": xp1, "xp2": xp2}  # fmt: skip
+    rest = base.towlines[1:]
+    return {"ships": ships, "tensions": [T, *(t.tension for t in rest)], "lengths": [L, *(t.length for t in rest)],
+            "xa": [xp1, *(t.attachment_leading for t in rest)], "xf": [xp2, *(t.attachment_trailing for t in rest)]}  # fmt: skip
 
 
 class PlantSet:
@@ -94,20 +103,26 @@ class PlantSet:
     """
 
     def __init__(self, inputs: Mapping[str, Any]) -> None:
-        a0 = coupled_matrix(**inputs, gains=np.zeros(4))
-        c1v, c1r = rudder_arrays(inputs["leading"])
+        from towfmu.studies.parameters import closed_form_matrices
+
+        chain = "ships" in inputs
+        a0 = closed_form_matrices({**inputs, "gains": np.zeros(4)})
+        c1v, c1r = rudder_arrays(inputs["ships"][0] if chain else inputs["leading"])
+        n = a0.shape[-1]
+        self.columns = (0, 1, 2, 3) if chain else _GAIN_COLUMNS  # psi1, v1, r1, y1 (the chain's order)
+        rows = (1, 2) if chain else (2, 3)  # v1, r1
         self.shape: tuple[int, ...] = a0.shape[:-2]
-        self.A0 = a0.reshape(-1, 8, 8)
-        b = np.zeros(self.shape + (8,))
-        b[..., 2] = np.broadcast_to(c1v, self.shape)
-        b[..., 3] = np.broadcast_to(c1r, self.shape)
-        self.b = b.reshape(-1, 8)
+        self.A0 = a0.reshape(-1, n, n)
+        b = np.zeros(self.shape + (n,))
+        b[..., rows[0]] = np.broadcast_to(c1v, self.shape)
+        b[..., rows[1]] = np.broadcast_to(c1r, self.shape)
+        self.b = b.reshape(-1, n)
 
     def subset(self, index: ArrayLike) -> PlantSet:
         """The plants at the flat indices ``index`` (a flat PlantSet: shape (len(index),))."""
         idx = np.asarray(index, dtype=int)
         out = object.__new__(PlantSet)
-        out.A0, out.b, out.shape = self.A0[idx], self.b[idx], (idx.size,)
+        out.A0, out.b, out.shape, out.columns = self.A0[idx], self.b[idx], (idx.size,), self.columns
         return out
 
     @property
@@ -117,8 +132,8 @@ class PlantSet:
 
     def matrices(self, gains: ArrayLike) -> NDArray[np.float64]:
         """The closed-loop 8x8s (P, 8, 8) for gains (k_psi, k_v, k_r, k_y)."""
-        k = np.zeros(8)
-        k[list(_GAIN_COLUMNS)] = np.asarray(gains, dtype=float)
+        k = np.zeros(self.A0.shape[-1])
+        k[list(self.columns)] = np.asarray(gains, dtype=float)
         return self.A0 - self.b[:, :, None] * k[None, None, :]
 
     def degrees(self, gains: ArrayLike) -> NDArray[np.float64]:
@@ -133,15 +148,15 @@ class PlantSet:
         except np.linalg.LinAlgError:
             W = np.linalg.pinv(V)
         wb = np.einsum("pkj,pj->pk", W, self.b)  # (P, 8 eigenvalues)
-        vc = V[:, list(_GAIN_COLUMNS), :]  # (P, 4 gains, 8 eigenvalues)
+        vc = V[:, list(self.columns), :]  # (P, 4 gains, n eigenvalues)
         jac = -(wb[:, None, :] * vc).real  # d Re lambda_k / d K_i
         return w.real.reshape(-1), np.swapaxes(jac, 1, 2).reshape(-1, 4)
 
     def pole_placement_degrees(self, leading: Any, time_constants: ArrayLike) -> NDArray[np.float64]:
         """Degrees (n_tc, P) with the pole-placement gains of each time constant."""
         K = pole_placement_gains(leading, np.asarray(time_constants, dtype=float))  # (n_tc, 4)
-        k = np.zeros((K.shape[0], 8))
-        k[:, list(_GAIN_COLUMNS)] = K
+        k = np.zeros((K.shape[0], self.A0.shape[-1]))
+        k[:, list(self.columns)] = K
         out = np.empty((K.shape[0], self.size))
         for i in range(K.shape[0]):  # one batched eigvals per time constant (P plants)
             A = self.A0 - self.b[:, :, None] * k[i][None, None, :]

@@ -280,7 +280,7 @@ def _base(value: Any, base_dir: Optional[Path], axes: Mapping[str, NDArray]) -> 
         else d["ships"]  # fmt: skip
     d.setdefault("simulation", {"stop_time": 0.0, "step_size": 0.01})
     d["controller"] = d.get("controller") or {"time_constant": 1.0}  # not used: the gains are designed
-    line = d.setdefault("towline", {})
+    line = None if isinstance(d.get("ships"), list) else d.setdefault("towline", {})  # a chain gives towlines
     if isinstance(line, Mapping):
         line = d["towline"] = dict(line)
         for name in ("tension", "length", "attachment_leading", "attachment_trailing"):
@@ -331,7 +331,6 @@ def parse_design_spec(data: Any, origin: str = "<dict>", base_dir: Optional[Path
                 ranged.append(key)
     uncertainty = _uncertainty(env["uncertainty"], "envelope.uncertainty", base_dir) if "uncertainty" in env else None
     base = _base(obj.get("base"), base_dir, given)
-    base.require_pair("towfmu design")  # the envelope and the effort read a pair's line and ships
     # The boundary: the envelope, the effort's TC and the decay were read in the base's units.
     units = base.user_units
     given = {k: v / units.factor(ENVELOPE_KINDS[k]) for k, v in given.items()}
@@ -344,7 +343,7 @@ def parse_design_spec(data: Any, origin: str = "<dict>", base_dir: Optional[Path
     if effort.time_constant is not None:
         effort = EffortLimit(time_constant=units.from_user(effort.time_constant, "time"))
     leading_decay = units.from_user(leading_decay, "rate")
-    line = base.towline
+    line = base.towlines[0]  # a chain's envelope is its first line's (the others keep the base's)
     defaults = {"tension": line.tension, "length": line.length, "attachment_leading": line.attachment_leading,
                 "attachment_trailing": line.attachment_trailing, "speed": None}  # fmt: skip
     axes: dict[str, NDArray] = {}
@@ -353,7 +352,7 @@ def parse_design_spec(data: Any, origin: str = "<dict>", base_dir: Optional[Path
             axes[key] = given[key]
         elif key != "speed":
             axes[key] = np.array([defaults[key]])
-    if "speed" not in given and base.leading.u != base.trailing.u:
+    if "speed" not in given and any(s.u != base.leading.u for s in base.ships):
         raise ScenarioError("envelope.speed", "the base's ships have different speeds u; give the speed")
     axes["speed"] = given.get("speed", np.array([base.leading.u]))
     spec = DesignSpec(name=name, description=description, base=base, axes=axes, ranged=tuple(ranged),

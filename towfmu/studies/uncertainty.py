@@ -44,7 +44,6 @@ from numpy.typing import NDArray
 
 from towfmu.control.gains import CONTROLLABILITY_TOL, controllability_ratio, plant_matrices, pole_placement_gains
 from towfmu.errors import ScenarioError
-from towfmu.linear.closed_form import coupled_matrix
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 from towfmu.scenario import Scenario, parse_scenario
 from towfmu.studies.sample_stats import clopper_pearson, histogram, quantiles, wilson_interval
@@ -57,6 +56,7 @@ from towfmu.studies.uncertainty_spec import (
     GAIN_MODES,
     UncertaintySpec,
     clarke_spread,
+    for_chain,
     load_uncertainty_spec,
     parse_spread,
 )
@@ -132,8 +132,8 @@ class SampleModel:
             base.controller, time_constant=None, gains=(0.0, 0.0, 0.0, 0.0)))  # fmt: skip
 
     def matrices(self, values: Mapping[str, Any]) -> NDArray[np.float64]:
-        """(..., 8, 8) in the thesis' state order."""
-        from towfmu.studies.parameters import closed_form_inputs
+        """(..., 8, 8) in the thesis' state order (a chain's (..., 4N, 4N) in the chain's)."""
+        from towfmu.studies.parameters import closed_form_inputs, closed_form_matrices
 
         tc = values.get("tc", self.base.controller.time_constant)
         if self.gains == "nominal" and tc is not None:
@@ -141,7 +141,7 @@ class SampleModel:
             inputs["gains"] = pole_placement_gains(self.base.leading, tc)
         else:
             inputs = closed_form_inputs(self.base, values)
-        return coupled_matrix(**inputs)
+        return closed_form_matrices(inputs)
 
     def degree(self, values: Mapping[str, Any]) -> NDArray[np.float64]:
         """The degree of stability (...)."""
@@ -168,18 +168,18 @@ class SampleModel:
         return critical_eigenvalue(self.matrices(values))
 
 
-def _ship_coefficients(base: Scenario, values: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
-    """The leading and trailing ships' coefficients (model units) with the ship parameters of
-    ``values`` (model units, as the samples are drawn) replacing the base's; other parameters are ignored."""
+def _ship_coefficients(base: Scenario, values: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """Every ship's coefficients (model units; ships[0], the leading, first) with the ship
+    parameters of ``values`` (model units, as the samples are drawn) replacing the base's; other
+    parameters are ignored."""
     from towfmu.studies.parameters import parameter
 
-    lead: dict[str, Any] = dict(base.leading.coefficients())
-    trail: dict[str, Any] = dict(base.trailing.coefficients())
+    ships: list[dict[str, Any]] = [dict(s.coefficients()) for s in base.ships]
     for name, v in values.items():
         p = parameter(name)
         if p.ship is not None:
-            (lead if p.ship == "leading" else trail)[p.coefficient or ""] = np.asarray(v, dtype=float)
-    return lead, trail
+            ships[p.ship_index or 0][p.coefficient or ""] = np.asarray(v, dtype=float)
+    return ships
 
 
 def failure_codes(base: Scenario, values: Mapping[str, Any], gains: str = "retune") -> NDArray[np.int8]:
@@ -188,10 +188,11 @@ def failure_codes(base: Scenario, values: Mapping[str, Any], gains: str = "retun
     determinant and, when the autopilot is placed on each sample (gains "retune" with a TC), the
     controllability of the leading ship from its rudder (the test of
     :func:`towfmu.control.gains.place_single_input`)."""
-    lead, trail = _ship_coefficients(base, values)
+    ships = _ship_coefficients(base, values)
+    lead = ships[0]
     n = max([np.size(v) for v in values.values()] + [1])
     codes = np.zeros(n, dtype=np.int8)
-    for c in (lead, trail):
+    for c in ships:
         a = (np.asarray(c["m"]) - c["Yvdot"]) * (np.asarray(c["Iz"]) - c["Nrdot"])
         b = np.asarray(c["Nvdot"]) * c["Yrdot"]
         singular = np.broadcast_to(~(np.abs(a - b) > SINGULAR_TOL * (np.abs(a) + np.abs(b))), (n,))
@@ -577,6 +578,7 @@ def run_uncertainty(
     "tension" for the probability map (None to skip); on_stage: called with the result so far
     after each stage (samples, critical TC, Sobol, region), e.g. to keep it on disk."""
     ex = executor if executor is not None else _inline()
+    spec = for_chain(spec, base.n_ships)  # a chain's default: every ship's coefficients
     base_json = json.dumps(base.source, sort_keys=True)
     nominal_degree = check_nominal(base, spec)
     t0 = time.perf_counter()

@@ -27,6 +27,8 @@ __all__ = [
     "GAIN_MODES",
     "UncertaintySpec",
     "clarke_spread",
+    "chain_parameters",
+    "for_chain",
     "load_uncertainty_spec",
     "parse_spread",
 ]
@@ -41,6 +43,32 @@ DEFAULT_PARAMETERS = tuple(f"leading.{c}" for c in _HYDRO + ("Ydelta", "Ndelta")
     f"trailing.{c}" for c in _HYDRO
 )
 DISTRIBUTIONS = ("normal", "uniform")
+
+
+def chain_parameters(n_ships: int) -> tuple[str, ...]:
+    """The default uncertain parameters of a chain of N ships: every ship's hydrodynamic
+    derivatives and ship 0's rudder, by the chain's indexed names (``ships[k].Nv``)."""
+    return tuple(f"ships[0].{c}" for c in _HYDRO + ("Ydelta", "Ndelta")) + tuple(
+        f"ships[{k}].{c}" for k in range(1, n_ships) for c in _HYDRO
+    )
+
+
+def for_chain(spec: "UncertaintySpec", n_ships: int) -> "UncertaintySpec":
+    """``spec`` for a chain of N ships: its default parameter list (the pair's) becomes every
+    ship's (:func:`chain_parameters`), each towed ship taking the trailing ship's spread of that
+    coefficient; a spec that names its parameters is kept. A pair's spec is returned unchanged."""
+    if n_ships <= 2 or spec.parameters != DEFAULT_PARAMETERS or spec.covariance is not None:
+        return spec
+    spread = dict(zip(spec.parameters, spec.spreads, strict=True))
+    names = chain_parameters(n_ships)
+
+    def pair_name(name: str) -> str:
+        k, coef = name[len("ships[") :].split("].", 1)
+        return f"leading.{coef}" if k == "0" else f"trailing.{coef}"
+
+    import dataclasses
+
+    return dataclasses.replace(spec, parameters=names, spreads=tuple(spread[pair_name(n)] for n in names))
 GAIN_MODES = ("retune", "nominal")
 
 #: ``--spread clarke``: spreads larger than this are capped (a relative spread of 100 % or more flips
