@@ -81,7 +81,9 @@ def plant_inputs(spec: DesignSpec, factors: Optional[Mapping[str, NDArray]] = No
     base = spec.base
     ships = []
     for k, ship in enumerate(base.ships):
-        c: dict[str, Any] = dict(ship.coefficients(), name="leading" if k == 0 else "trailing" if k == 1 else f"ships[{k}]")
+        c: dict[str, Any] = dict(
+            ship.coefficients(), name="leading" if k == 0 else "trailing" if k == 1 else f"ships[{k}]"
+        )
         for name, f in (factors or {}).items():
             p = parameter(name)
             if p.ship_index == k:

@@ -53,7 +53,7 @@ def chain_parameters(n_ships: int) -> tuple[str, ...]:
     )
 
 
-def for_chain(spec: "UncertaintySpec", n_ships: int) -> "UncertaintySpec":
+def for_chain(spec: UncertaintySpec, n_ships: int) -> UncertaintySpec:
     """``spec`` for a chain of N ships: its default parameter list (the pair's) becomes every
     ship's (:func:`chain_parameters`), each towed ship taking the trailing ship's spread of that
     coefficient; a spec that names its parameters is kept. A pair's spec is returned unchanged."""
@@ -69,6 +69,8 @@ def for_chain(spec: "UncertaintySpec", n_ships: int) -> "UncertaintySpec":
     import dataclasses
 
     return dataclasses.replace(spec, parameters=names, spreads=tuple(spread[pair_name(n)] for n in names))
+
+
 GAIN_MODES = ("retune", "nominal")
 
 #: ``--spread clarke``: spreads larger than this are capped (a relative spread of 100 % or more flips
