@@ -47,10 +47,10 @@ def test_run_prints_the_chains_verdict(fmu_dir, tmp_path, capsys) -> None:
     }
 
 
-def test_pair_only_options_refuse_a_chain(tmp_path, capsys) -> None:
-    assert main(["chain3", "--report", "--out", str(tmp_path / "r"), "--stop-time", "0"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err == "error: ships: a chain of 3 ships: towfmu run --report supports a pair (2 ships) only for now"
+def test_run_report_of_a_chain(tmp_path, capsys) -> None:
+    assert main(["chain3", "--report", "--out", str(tmp_path / "r"), "--stop-time", "0"]) == 0
+    html = (tmp_path / "r" / "report.html").read_text()
+    assert "ships[2] (towed)" in html and "towlines[1].length" in html and "ship that moves most" in html
 
 
 @pytest.mark.parametrize("method", ["analytic", "cosim"])

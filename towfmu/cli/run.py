@@ -351,8 +351,6 @@ def _run(args: argparse.Namespace) -> int:
     interrupts.check("reading the scenario")
     # 1. Validate everything before anything runs.
     scenario = load_with_overrides(args.scenario, args)
-    if args.report:
-        scenario.require_pair("towfmu run --report")
     if args.fmu_dir is not None and not args.fmu_dir.is_dir():
         raise ScenarioError("--fmu-dir", f"no such directory: {args.fmu_dir}")
     try:
@@ -455,7 +453,13 @@ def _chain_end(scenario: Scenario, args: argparse.Namespace, out_dir: Path, resu
     if not args.no_plots:
         between = None if interrupted is not None else (lambda: interrupts.check("plotting", result.stop_time_reached))
         written += _write(lambda: write_chain_plots(result, out_dir, scenario, between=between), out_dir)
-    print(format_chain_summary(result, scenario, mode_period=_mode_period(scenario, args)))
+    summary_text = format_chain_summary(result, scenario, mode_period=_mode_period(scenario, args))
+    print(summary_text)
+    if args.report:
+        path = _write_report(scenario, args, out_dir, result, summary_text)
+        if path is None:
+            return EXIT_STOPPED
+        written.append(path)
     if not args.quiet:
         print(f"wrote        {', '.join(str(p) for p in written)}")
     if interrupted is not None:

@@ -64,13 +64,18 @@ def timeseries_figure(result: Any, title: str = "", units: Units = NONDIMENSIONA
     s = result.signals
     fig = _figure(7.5, 6.0)
     axes = fig.subplots(3, 1, sharex=True)
-    axes[0].plot(t, s["y1"], label="y1 (leading)")
-    axes[0].plot(t, s["y2"], label="y2 (trailing)")
+    offsets = [k for k in s if k.startswith("y") and k[1:].isdigit()]
+    pair = offsets == ["y1", "y2"]
+    for k in offsets:
+        axes[0].plot(t, s[k], label=f"{k} ({'leading' if k == 'y1' else 'trailing'})" if pair else k)
     axes[0].set_ylabel(f"offset [{units.unit('length')}]")
     axes[0].legend(loc="best", fontsize="small")
     axes[1].plot(t, np.degrees(s["delta"]), color="tab:green")
     axes[1].set_ylabel("rudder delta [deg]")
-    axes[2].plot(t, np.degrees(s["gamma"]), color="tab:purple")
+    for k in [k for k in s if k == "gamma" or (k.startswith("gamma") and k[5:].isdigit())]:
+        axes[2].plot(t, np.degrees(s[k]), label=k)
+    if "gamma" not in s:
+        axes[2].legend(loc="best", fontsize="small")
     axes[2].set_ylabel("towline gamma [deg]")
     axes[2].set_xlabel(f"time t [{units.unit('time')}]")
     for ax in axes:
@@ -89,7 +94,7 @@ def region_map(scenario: Any, nx: int = 41, ny: int = 41) -> Optional[dict[str, 
     tc0 = scenario.controller.time_constant
     if tc0 is None:
         return None
-    l0 = scenario.towline.length
+    l0 = scenario.towlines[0].length  # a chain's map: its first line
     ls = np.geomspace(l0 / 4.0, l0 * 4.0, nx)
     tcs = np.geomspace(tc0 / 4.0, tc0 * 4.0, ny)
     D = AnalyticModel(scenario).degree({"length": ls[:, None], "tc": tcs[None, :]})
@@ -117,7 +122,10 @@ def region_figure(scenario: Any, nx: int = 41, ny: int = 41) -> Optional[str]:
     _log_axes(ax)
     ax.set_xlabel(f"towline length l [{units.unit('length')}]")
     ax.set_ylabel(f"control time constant TC [{units.unit('time')}]")
-    tension = quantity(scenario.towline.tension, "force", units, 6) if units.si else f"{scenario.towline.tension:g}"
+    t0 = scenario.towlines[0].tension
+    tension = quantity(t0, "force", units, 6) if units.si else f"{t0:g}"
+    if scenario.n_ships > 2:
+        ax.set_xlabel(f"first towline's length towlines[0].length [{units.unit('length')}]")
     ax.set_title(f"stability region (T = {tension}): black line D = 0, red unstable")
     ax.legend(loc="best", fontsize="small")
     return data_uri(fig)

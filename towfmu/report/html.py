@@ -33,26 +33,51 @@ def _u(units: Units, kind: str) -> str:
     return f" [{units.unit(kind)}]"
 
 
-def _scenario_rows(sc: Any) -> list[tuple[str, str]]:
-    tow, ctrl = sc.towline, sc.controller
+def _chain_rows(sc: Any) -> list[tuple[str, str]]:
+    """A chain's ships and lines (0-based as the study parameters address them)."""
     units = sc.user_units
     f = units.factor
-    rows = [
-        ("leading ship (towing)", sc.leading.name),
-        ("trailing ship (towed)", sc.trailing.name),
-    ]
+    rows = []
+    for k, ship in enumerate(sc.ships):
+        role = "leading, towing" if k == 0 else "towed" if k == sc.n_ships - 1 else "towed, towing"
+        own = f", {sc.ship_lengths[k]:g} m" if units.si else ""
+        rows.append((f"ships[{k}] ({role})", f"{ship.name}{own}"))
     if units.si:
-        L1, L2 = sc.ship_lengths
-        rows += [("ship lengths [m]", f"{L1:g} (leading), {L2:g} (trailing)"),
-                 ("speed [m/s]", f"{sc.scale.speed:.6g}"), ("water density [kg/m3]", f"{sc.scale.density:g}")]  # fmt: skip
-    rows += [
-        (f"towline tension T{_u(units, 'force') if units.si else ''}", _g(tow.tension * f("force"))),
-        (f"towline length l{_u(units, 'length')}", _g(tow.length * f("length"))),
-        (f"attachment xp1, aft of amidships on the leading ship{_u(units, 'length')}",
-         _g(tow.attachment_leading * f("length"))),
-        (f"attachment xp2, forward of amidships on the trailing ship{_u(units, 'length')}",
-         _g(tow.attachment_trailing * f("length"))),
-    ]  # fmt: skip
+        rows += [("speed [m/s]", f"{sc.scale.speed:.6g}"), ("water density [kg/m3]", f"{sc.scale.density:g}")]
+    for j, t in enumerate(sc.towlines):
+        rows.append((
+            f"towlines[{j}]: tension{_u(units, 'force') if units.si else ''}, length, xa on ships[{j}], "
+            f"xf on ships[{j + 1}]{_u(units, 'length')}",
+            ", ".join(_g(v) for v in (t.tension * f("force"), t.length * f("length"),
+                                      t.attachment_leading * f("length"), t.attachment_trailing * f("length"))),
+        ))  # fmt: skip
+    return rows
+
+
+def _scenario_rows(sc: Any) -> list[tuple[str, str]]:
+    ctrl = sc.controller
+    units = sc.user_units
+    f = units.factor
+    if sc.n_ships > 2:
+        rows = _chain_rows(sc)
+    else:
+        tow = sc.towline
+        rows = [
+            ("leading ship (towing)", sc.leading.name),
+            ("trailing ship (towed)", sc.trailing.name),
+        ]
+        if units.si:
+            L1, L2 = sc.ship_lengths
+            rows += [("ship lengths [m]", f"{L1:g} (leading), {L2:g} (trailing)"),
+                     ("speed [m/s]", f"{sc.scale.speed:.6g}"), ("water density [kg/m3]", f"{sc.scale.density:g}")]  # fmt: skip
+        rows += [
+            (f"towline tension T{_u(units, 'force') if units.si else ''}", _g(tow.tension * f("force"))),
+            (f"towline length l{_u(units, 'length')}", _g(tow.length * f("length"))),
+            (f"attachment xp1, aft of amidships on the leading ship{_u(units, 'length')}",
+             _g(tow.attachment_leading * f("length"))),
+            (f"attachment xp2, forward of amidships on the trailing ship{_u(units, 'length')}",
+             _g(tow.attachment_trailing * f("length"))),
+        ]  # fmt: skip
     if ctrl.time_constant is not None:
         rows.append((f"autopilot time constant TC{_u(units, 'time')}", _g(ctrl.time_constant * f("time"))))
     gains = ctrl.resolved_gains(sc.leading)
@@ -94,8 +119,20 @@ def _eigen_rows(analysis: Any, units: Units) -> list[dict[str, str]]:
         z = m.eigenvalue
         rows.append({"re": f"{z.real * r:.6e}", "im": f"{z.imag * r:.6e}", "zeta": _g(m.damping_ratio, 4),
                      "period": _g(2 * math.pi / abs(z.imag) * t, 5) if z.imag != 0 else "",
-                     "share": f"{m.share.get('leading', 0.0):.0%}"})  # fmt: skip
+                     "share": f"ship {m.dominant_ship} {m.ship_share[m.dominant_ship - 1]:.0%}"
+                     if hasattr(m, "ship_share") else f"{m.share.get('leading', 0.0):.0%}"})  # fmt: skip
     return rows
+
+
+def _classical(stability: Any, units: Units) -> str:
+    """The classical criteria in words: the pair's, or each towed ship's of a chain."""
+    if stability is None:
+        return ""
+    if isinstance(stability.classical, list):
+        from towfmu.presentation.chain import _criteria_text
+
+        return "\n".join(_criteria_text(c, units) for c in stability.classical)
+    return classical_text(stability.classical, units)
 
 
 def _uncertainty_context(unc: Any) -> dict[str, Any]:
@@ -160,14 +197,20 @@ def render_report(
         from towfmu.studies.sensitivity import sensitivities
 
         sens = sensitivities(scenario)
+    chain = scenario.n_ships > 2
     analysis = stability.analysis if stability is not None else None
-    if analysis is None:
+    if analysis is None and chain:
+        from towfmu.linear.chain_eigen import chain_eigen_analysis
+        from towfmu.linear.chain_stability import chain_analytic_jacobian
+
+        analysis = chain_eigen_analysis(chain_analytic_jacobian(scenario))
+    elif analysis is None:
         from towfmu.linear.eigen import eigen_analysis
         from towfmu.linear.stability import analytic_jacobian
 
         analysis = eigen_analysis(analytic_jacobian(scenario))
     units = scenario.user_units
-    if clarke is None:
+    if clarke is None and not chain:  # Clarke's scatter over a chain: not yet
         from towfmu.studies.clarke_trust import clarke_probability
 
         clarke = clarke_probability(scenario)
@@ -176,7 +219,8 @@ def render_report(
         figs.append({"src": figures.timeseries_figure(result, scenario.name, units), "caption": "Time run"})
     reg = figures.region_figure(scenario)
     if reg:
-        figs.append({"src": reg, "caption": "Stability region over (l, TC), the operating point marked"})
+        what = "the first towline's length" if chain else "l"
+        figs.append({"src": reg, "caption": f"Stability region over ({what}, TC), the operating point marked"})
     figs.append({"src": figures.sensitivity_figure(sens), "caption": "Sensitivity ranking (elasticities)"})
     env = Environment(loader=PackageLoader("towfmu.report", "templates"), autoescape=select_autoescape(["html", "j2"]))
     ctx = {
@@ -193,7 +237,8 @@ def render_report(
         "hopf": hopf_text(margins.hopf, margins.units) if margins.hopf is not None else "",
         "margin_notes": margins.notes,
         "warnings": [str(w) for w in scenario.warnings],
-        "classical": classical_text(stability.classical, units) if stability is not None else "",
+        "classical": _classical(stability, units),
+        "share_heading": "ship that moves most" if chain else "leading ship share",
         "method": stability.method if stability is not None else "closed form",
         "eigenvalues": _eigen_rows(analysis, units),
         "degree": f"{analysis.degree_of_stability * units.factor('rate'):.6e} {units.unit('rate')}",
