@@ -175,11 +175,30 @@ def test_sweep_and_region_of_a_chain_spec(tmp_path) -> None:
     assert "towlines[1].tension" in json.dumps(doc)
 
 
+def test_limit_cycle_of_a_chain_by_the_reference_and_the_master(tmp_path, fmu_dir) -> None:
+    from towfmu.cli.main import main
+
+    out = tmp_path / "c3"
+    assert main(["limit-cycle", "chain3", "--engine", "reference", "--out", str(out)]) == 0
+    doc = json.loads((out / "motion.json").read_text())
+    assert doc["verdict"]["verdict"] == "decays" and doc["verdict"]["signal"] == "y3"
+    assert doc["verdict"]["growth_rate"] == pytest.approx(_degree(load_scenario("chain3")), rel=1e-3)
+    stops = {}
+    for engine in ("reference", "cosim"):  # the tandem tow: barge B swings out, line 2 passes 90 degrees
+        out = tmp_path / engine
+        argv = ["limit-cycle", str(SCENARIOS / "tandem_tow.json"), "--engine", engine, "--out", str(out)]
+        assert main([*argv, "--fmu-dir", str(fmu_dir)] if engine == "cosim" else argv) == 0
+        v = json.loads((out / "motion.json").read_text())["verdict"]
+        assert v["verdict"] == "diverges"
+        stops[engine] = v["divergence_time"]
+    assert stops["cosim"] == pytest.approx(stops["reference"], abs=0.2)  # [s]
+
+
 def test_pair_only_commands_refuse_a_chain_in_one_line(tmp_path, capsys) -> None:
     from towfmu.cli.main import main
 
     chain = str(SCENARIOS / "tandem_tow.json")
-    for argv, what in ((["limit-cycle", chain], "towfmu limit-cycle"),):
+    for argv, what in ((["limit-cycle", chain, "--tc", "5:20:4"], "towfmu limit-cycle --tc"),):
         assert main([*argv, "--out", str(tmp_path / argv[0])]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("error: ships: a chain of 3 ships") and what in err[0]

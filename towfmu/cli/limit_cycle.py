@@ -55,7 +55,7 @@ from towfmu.nonlinear.cycle import DEFAULT_STEP
 from towfmu.nonlinear.motion import DEFAULT_TOLERANCE
 from towfmu.outdir import write_text
 from towfmu.presentation.nonlinear import limit_cycle_json
-from towfmu.scenario import STATE_NAMES, Controller, Scenario, load_scenario
+from towfmu.scenario import Controller, Scenario, load_scenario
 from towfmu.scenario.schema import nondimensional_twin
 
 __all__ = ["main", "parse_tc"]
@@ -157,7 +157,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--tolerance", metavar="TOL", default=None,
                    help="relative envelope change per period counted as flat "
                    f"(default {DEFAULT_TOLERANCE:g})")  # fmt: skip
-    p.add_argument("--signal", choices=STATE_NAMES, default="y2", help="the signal whose envelope is fitted")
+    p.add_argument("--signal", default=None,
+                   help="the signal whose envelope is fitted (default the last ship's offset: y2 for a pair, yN for a chain)")  # fmt: skip
     p.add_argument("--workers", metavar="N", default=None,
                    help="--tc: local worker processes (default: the number of CPUs; 1: in this process)")  # fmt: skip
     p.add_argument("--out", metavar="DIR", type=Path, default=None,
@@ -205,12 +206,16 @@ def _number(text: str, field: str) -> float:
 
 def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
     loaded = load_scenario(args.scenario)
-    loaded.require_pair("towfmu limit-cycle")  # the normal form and the cycles: a pair's for now
+    if args.tc is not None or any(getattr(args, o) is not None for o in ("tension", "length", "xp1", "xp2")):
+        loaded.require_pair("towfmu limit-cycle --tc (or a line override)")  # the Hopf diagram: a pair's for now
     given = _overrides(loaded, args)
     units = given.user_units
     ft, fl = units.factor("time"), units.factor("length")
     scenario = nondimensional_twin(given)  # the runs in the model's units; the boundary converts
-    options: dict = {"engine": args.engine, "signal": args.signal}
+    signal = args.signal if args.signal is not None else f"y{scenario.n_ships}"  # the last ship's offset
+    if signal not in scenario.state_names:
+        raise ScenarioError("--signal", f"unknown signal {signal!r}; one of {', '.join(scenario.state_names)}")
+    options: dict = {"engine": args.engine, "signal": signal}
     if args.fmu_dir is not None:
         options["fmu_dir"] = args.fmu_dir
     max_time = _positive(args.stop_time, "--stop-time") / ft if args.stop_time is not None else DEFAULT_MAX_TIME
@@ -252,7 +257,7 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
     with make_executor(workers=workers, progress=not args.quiet) as ex:
         try:
             d = hopf_diagram(scenario, tcs, initial_amplitudes=starts, executor=ex, edges=edges,
-                             edge_options={"signal": args.signal}, **options)  # fmt: skip
+                             edge_options={"signal": signal}, **options)  # fmt: skip
         except Interrupted as exc:  # the runs done as a partial table, then the interrupt
             if isinstance(exc.partial, HopfDiagram):
                 write_hopf_csv(exc.partial, out_dir / "hopf.csv", units)

@@ -16,7 +16,6 @@ from numpy.typing import NDArray
 import towfmu.interrupts as interrupts
 from towfmu.errors import Interrupted, ScenarioError, SimulationError
 from towfmu.master.execution import SimulationResult
-from towfmu.names import STATE_NAMES
 from towfmu.nonlinear.motion import (
     DEFAULT_MIN_WINDOW,
     DEFAULT_TOLERANCE,
@@ -76,9 +75,10 @@ def _run_cosim(scenario: Scenario, h: float, master: str, fmu_dir: Optional[Path
     """A generator of the co-simulation extended to successive stop times (send the stop time,
     receive the concatenated result)."""
     from towfmu.master.execution import Execution
-    from towfmu.system import towing_pair
+    from towfmu.system import towing_chain, towing_pair
 
-    with Execution(towing_pair(scenario), fmu_dir) as ex:
+    system = towing_pair(scenario) if scenario.n_ships == 2 else towing_chain(scenario)
+    with Execution(system, fmu_dir) as ex:
         ex.initialize()
         parts: list[SimulationResult] = []
         stop = yield None
@@ -132,7 +132,7 @@ def _check_cycle(scenario: Scenario, res: SimulationResult, v: MotionVerdict, en
     is, and scaled by 1 + PERTURBATION and 1 - PERTURBATION; the gap between each perturbed envelope
     and the unperturbed one must shrink (stable) or grows (unstable: the motion lingers on a saddle
     cycle, e.g. below a subcritical Hopf point)."""
-    final = {k: float(res.signals[k][-1]) for k in STATE_NAMES}
+    final = {k: float(res.signals[k][-1]) for k in scenario.state_names}
     period = v.period or 1.0
     duration = max(20.0 * period, window_periods * period, DEFAULT_MIN_WINDOW, 0.5 * float(res.time[-1]))
     envs: dict[float, NDArray] = {}
@@ -252,7 +252,7 @@ def limit_cycle(
     hp: Optional[HopfPoint] = None
     if isinstance(hopf, HopfPoint):
         hp = hopf
-    elif hopf:
+    elif hopf and scenario.n_ships == 2:  # the normal form: a pair's for now
         hp = nearest_hopf(scenario)
     nf = hp.cycle(lin.eigenvalue) if hp is not None else None
     return LimitCycleResult(

@@ -4,6 +4,7 @@ diverges, undecided) with the cycle's amplitudes and period."""
 from __future__ import annotations
 
 import math
+import re
 from dataclasses import dataclass
 from typing import Any, Optional
 
@@ -195,6 +196,13 @@ def _pct(x: Optional[float]) -> str:
     return "n/a" if x is None or not math.isfinite(x) else f"{100 * x:+.3g}%"
 
 
+def _cycle_signals(signals: Any) -> list[str]:
+    """:data:`CYCLE_SIGNALS` present in a run; a chain's: every y_k, psi_k, delta and every gamma_j."""
+    if "gamma" in signals or "y3" not in signals:
+        return [n for n in CYCLE_SIGNALS if n in signals]
+    return [n for n in signals if re.fullmatch(r"(y|psi|gamma)\d+|delta", n)]
+
+
 def _last_period_stats(
     result: SimulationResult, start: float
 ) -> tuple[dict[str, float], dict[str, float], dict[str, float]]:
@@ -203,9 +211,7 @@ def _last_period_stats(
     if m.sum() < 2:
         m = t >= t[max(0, t.size - 2)]
     amp, off, peak = {}, {}, {}
-    for name in CYCLE_SIGNALS:
-        if name not in result.signals:
-            continue
+    for name in _cycle_signals(result.signals):
         x = np.asarray(result.signals[name], dtype=float)[m]
         hi, lo = float(np.max(x)), float(np.min(x))
         amp[name], off[name], peak[name] = 0.5 * (hi - lo), 0.5 * (hi + lo), max(abs(hi), abs(lo))
@@ -254,8 +260,8 @@ def classify_motion(
     stop = float(result.stop_time_reached) if t.size else 0.0
     tA, A, tP, P = envelope(t, x)
     n_peaks = int(A.size + 1) if A.size else 0
-    gamma = result.signals.get("gamma")
-    max_gamma = float(np.max(np.abs(gamma))) if gamma is not None and len(gamma) else None
+    gammas = [np.abs(np.asarray(v)) for k, v in result.signals.items() if re.fullmatch(r"gamma\d*", k) and len(v)]
+    max_gamma = float(max(np.max(g) for g in gammas)) if gammas else None
     delta = result.signals.get("delta")
     ever_sat = first_sat = None
     if rudder_limit is not None and delta is not None and len(delta):

@@ -48,9 +48,15 @@ class LinearPrediction:
 def linear_prediction(scenario: Scenario) -> LinearPrediction:
     """The critical eigenvalue of the closed-form 8x8 at the scenario's parameters and gains."""
     from towfmu.linear.eigen import eigen_analysis
-    from towfmu.linear.stability import analytic_jacobian
+    from towfmu.studies.parameters import scenario_jacobian
 
-    a = eigen_analysis(analytic_jacobian(scenario))
+    A = scenario_jacobian(scenario)  # a pair's 8x8 or a chain's 4N x 4N
+    if scenario.n_ships > 2:
+        from towfmu.linear.chain_eigen import chain_eigen_analysis
+
+        a = chain_eigen_analysis(A).analysis
+    else:
+        a = eigen_analysis(A)
     z = complex(a.eigenvalues[0])
     z = complex(z.real, abs(z.imag))
     return LinearPrediction(z, float(z.real), abs(z.imag), 2.0 * math.pi / abs(z.imag) if z.imag != 0.0 else None)

@@ -465,9 +465,9 @@ def nondimensional_twin(scenario: Scenario) -> Scenario:
         return scenario
     t = scenario.scale.time
     sim = scenario.simulation
-    L1, L2 = scenario.ship_lengths
+    L1 = scenario.ship_lengths[0]
     unit = dataclasses.replace(
-        scenario, scale=Scale(1.0, 1.0, 2.0), ship_lengths=(1.0, L2 / L1), warnings=(),
+        scenario, scale=Scale(1.0, 1.0, 2.0), ship_lengths=tuple(L / L1 for L in scenario.ship_lengths), warnings=(),
         simulation=dataclasses.replace(sim, step_size=sim.step_size / t, stop_time=sim.stop_time / t,
                                        output_interval=sim.output_interval / t),
     )  # fmt: skip
