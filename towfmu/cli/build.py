@@ -96,7 +96,8 @@ def _write_pairs(fmu_dir: Path) -> list:
     if any(not (fmu_dir / f"{name}.fmu").exists() for name in FMUS):
         return []
     try:
-        # The whole-tow FMU holds a pair for now (the container branch makes it generic): chains skipped.
+        # The whole-tow FMU of a scenario is built from towing_pair for now: a chain's is left to
+        # the export-pair rename (its container holds any system); chains skipped here.
         files = [p for p in bundled_scenarios().values() if load_scenario(p).n_ships == 2]
         pairs = write_scenario_pair_fmus(files, fmu_dir, fmu_dir)
     except TowfmuError as exc:
