@@ -59,7 +59,7 @@ def test_run_linearises_a_chain_either_way(fmu_dir, tmp_path, capsys, method: st
     assert "coupled verdict: stable" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("command", ["export-pair", "limit-cycle"])
+@pytest.mark.parametrize("command", ["export-pair"])  # limit-cycle runs a chain (tests/test_chain_studies.py)
 def test_pair_only_commands_refuse_a_chain_naming_themselves(tmp_path, capsys, command: str) -> None:
     from towfmu.cli.main import main as towfmu
 
