@@ -117,6 +117,14 @@ def tandem_tow_answer() -> str:
     rows = ["| parameter | value | elasticity | increasing it is |", "|---|---|---|---|"]
     for r in top:
         rows.append(f"| `{r.name}` | {r.value * u.parameter_factor(r.name):.5g} | {r.elasticity:.3g} | {r.effect()} |")
+    from towfmu.nonlinear.cycle import limit_cycle
+    from towfmu.scenario.schema import nondimensional_twin
+
+    tc = m.margins["tc"]
+    lo, hi = (x * u.factor("time") for x in tc.range)
+    tc_text = (f"no autopilot time constant in [{lo:g}, {hi:g}] s makes it stable"
+               if tc.below is None and tc.above is None else "an autopilot time constant changes the verdict")  # fmt: skip
+    motion = limit_cycle(nondimensional_twin(sc), engine="reference", signal="y3", hopf=False).verdict
     model = AnalyticModel(sc)
     fix = {"towlines[1].tension": 50000.0, "towlines[1].attachment_trailing": 45.0}
     d_fix = float(model.degree(model_values(sc, fix))) * u.factor("rate")
@@ -124,7 +132,9 @@ def tandem_tow_answer() -> str:
         f"- verdict: **{m.verdict}**, degree of stability {m.degree_of_stability * u.factor('rate'):+.4g} 1/s "
         f"(e-folding time {mode.time_constant * u.factor('time'):.0f} s), period {mode.period * u.factor('time'):.0f} s;",
         f"- the least-damped mode moves {mode.ship} ({names[mode.ship]}) most: {shares};",
-        f"- margins, each parameter alone: {m.sentence};",
+        f"- margins, each parameter alone: {m.sentence}; {tc_text};",
+        f"- nonlinear (towfmu limit-cycle, the monolithic reference): the motion {motion.verdict}, a towline "
+        f"passing 90 degrees at t = {motion.stop_time * u.factor('time'):.1f} s;",
         f"- a combined change: line 2 at 50 kN (a drogue on barge B adding 20 kN) with barge B's bridle apex "
         f"45 m forward of its midships gives {d_fix:+.4g} 1/s ({'stable' if d_fix < 0 else 'unstable'}).",
         "",

@@ -234,3 +234,16 @@ def test_design_of_a_chain_uses_the_chains_plants() -> None:
         from towfmu.linear.chain_stability import chain_analytic_jacobian
 
         assert np.allclose(plants.matrices(gains)[i], chain_analytic_jacobian(sc, gains), atol=1e-14)
+
+
+def test_design_cannot_stabilise_the_tandem_tow_from_the_tug() -> None:
+    """docs/tandem-tows.md: the tug's gains over its line's envelope leave the tail unstable."""
+    from towfmu.studies.design import design_autopilot
+    from towfmu.studies.design_spec import parse_design_spec
+
+    spec = parse_design_spec({"base": str(SCENARIOS / "tandem_tow.json"), "grid": 2, "starts": 2,
+                              "envelope": {"tension": [60000, 80000], "length": [120, 180]},
+                              "effort": {"pole_placement_time_constant": 10}})  # fmt: skip
+    r = design_autopilot(spec)
+    assert r.degrees.shape[:2] == (2, 2) and not r.stable_everywhere
+    assert r.worst_degree_of_stability > 0.1  # per L/U: the tail's mode the rudder cannot reach
