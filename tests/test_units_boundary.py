@@ -52,6 +52,11 @@ class Variant:
     L: float | None = None
     U: float | None = None
     L2: float | None = None
+    own: tuple = ()  # a chain's: every ship's own length [m] (ships[0] first); () for the pair
+
+    @property
+    def n_ships(self) -> int:
+        return max(2, len(self.own))
 
     @property
     def si(self) -> bool:
@@ -66,7 +71,10 @@ class Variant:
         L, U, q = self.L, self.U, 0.5 * RHO
         if kind.startswith("coef."):  # prime on the ship's own length: c_own = c_L (L / L_own)^n
             _, ship, name = kind.split(".")
-            own = self.L2 if ship == "trailing" else L
+            if ship.startswith("ships["):  # a chain's ship by index
+                own = self.own[int(ship[6:-1])]
+            else:
+                own = (self.own[1] if self.own else self.L2) if ship == "trailing" else L
             return (L / own) ** DIMENSIONS[name][1]
         return {
             "length": L, "time": L / U, "rate": U / L, "speed": U, "force": q * U**2 * L**2,
@@ -140,8 +148,12 @@ def _keyed_sensitivities(doc: dict) -> dict:
 
 
 def _param_kind(name: str) -> str:
-    if name.startswith(("leading.", "trailing.")):
+    if name.startswith(("leading.", "trailing.", "ships[")):
         return "coef." + name
+    m = re.fullmatch(r"towlines\[\d+\]\.(\w+)", name)
+    if m:  # a chain's line
+        return {"tension": "force", "length": "length", "attachment_leading": "length",
+                "attachment_trailing": "length"}[m.group(1)]  # fmt: skip
     if name.startswith("gain."):
         return name
     return {"tension": "force", "length": "length", "tc": "time", "xp1": "length", "xp2": "length",
@@ -167,22 +179,29 @@ FIELD_KINDS: dict[str, list[tuple[str, str]]] = {
         (r"^classical_criteria\.(alpha1|alpha2)$", "model"),
         (r"^margins\.degree_of_stability$", "rate"),
         (
-            r"^margins\.parameters\.(\w+)\.(value|range\[\d\]|below\.value|above\.value|crossings\[\d+\]\.value)$",
+            r"^margins\.parameters\.([\w.\[\]]+?)\.(value|range\[\d\]|below\.value|above\.value|crossings\[\d+\]\.value)$",
             "param:1",
         ),
-        (r"^margins\.parameters\.\w+\.(below|above|crossings\[\d+\])\.frequency$", "rate"),
-        (r"^margins\.parameters\.\w+\.(below|above|crossings\[\d+\])\.relative_change$", "model"),
+        (r"^margins\.parameters\.[\w.\[\]]+?\.(below|above|crossings\[\d+\])\.frequency$", "rate"),
+        (r"^margins\.parameters\.[\w.\[\]]+?\.(below|above|crossings\[\d+\])\.relative_change$", "model"),
         (r"^margins\.least_damped_mode\.eigenvalue\[\d\]$", "rate"),
         (r"^margins\.least_damped_mode\.(period|time_constant|min_run_for_envelope)$", "time"),
-        (r"^margins\.least_damped_mode\.(damping_ratio|share\.\w+)$", "model"),
+        (r"^margins\.least_damped_mode\.(damping_ratio|share\.[\w ]+)$", "model"),
         (r"^margins\.hopf\.(tc|period)$", "time"),
         (r"^margins\.hopf\.l1$", "model"),
         (r"^margins\.hopf\.(basin_edge\.(y1|y2)|basin_edge_y1)$", "length"),
         (r"^margins\.hopf\.basin_edge\.(psi1|psi2|delta|gamma)$", "angle"),
         (r"^sensitivities\.(degree_of_stability|critical_eigenvalue\[\d\])$", "rate"),
-        (r"^sensitivities\.ranked\.([\w.]+)\.value$", "param:1"),
-        (r"^sensitivities\.ranked\.([\w.]+)\.(d_degree_d_parameter|d_eigenvalue_d_parameter\[\d\])$", "rate/param:1"),
-        (r"^sensitivities\.ranked\.[\w.]+\.elasticity$", "model"),
+        (r"^sensitivities\.ranked\.([\w.\[\]]+)\.value$", "param:1"),
+        (
+            r"^sensitivities\.ranked\.([\w.\[\]]+)\.(d_degree_d_parameter|d_eigenvalue_d_parameter\[\d\])$",
+            "rate/param:1",
+        ),
+        (r"^sensitivities\.ranked\.[\w.\[\]]+\.elasticity$", "model"),
+        # a chain's (issue 20): per-ship modes, each towed ship's criteria
+        (r"^(n_ships|critical_mode)\b", "model"),
+        (r"^classical_criteria\[\d+\]\.(ship|hurwitz)$", "model"),
+        (r"^classical_criteria\[\d+\]\.critical_tension_ahead$", "force"),
         (r"^extraction\.", "skip"),
         # The sanity checks of an SI tow (Froude number, tension against the towed ship's resistance):
         # they judge the real ship at its real speed, which (b) and (c) do not share (dynamically
@@ -190,7 +209,7 @@ FIELD_KINDS: dict[str, list[tuple[str, str]]] = {
         (r"^warnings\[\d+\]\.", "skip"),
     ],
     "sweep.json": [
-        (r"^curves\[\d+\]\.series\.(\w+)$", "param:1"),
+        (r"^curves\[\d+\]\.series\.([\w.\[\]]+)$", "param:1"),
         (r"^curves\[\d+\]\.zero_crossings\[\d+\]\.value$", "param:vary"),
         (r"^curves\[\d+\]\.(max_degree|min_degree)$", "rate"),
     ],
@@ -229,7 +248,7 @@ FIELD_KINDS: dict[str, list[tuple[str, str]]] = {
             "model",
         ),
         (r"^verdict\.(amplitude|offset|peak)\.y\d$", "length"),
-        (r"^verdict\.(amplitude|offset|peak)\.(psi\d|delta|gamma)$", "angle"),
+        (r"^verdict\.(amplitude|offset|peak)\.(psi\d|delta|gamma\d*)$", "angle"),
         (r"^verdict\.(final_amplitude|extrapolated_amplitude)$", "length"),
         (r"^verdict\.(rudder_limit|max_gamma)$", "angle"),
         (r"^linear\.(eigenvalue\[\d\]|degree_of_stability)$", "rate"),
@@ -283,7 +302,7 @@ def field_kind(file: str, path: str, context: dict) -> str | None:
 
 def compare_numbers(file: str, docs: dict[Variant, dict[str, float]], context: dict, rtol: float = 1e-9) -> None:
     """Every variant's numbers, converted to the model's units, equal the nondimensional ones."""
-    ref = docs[ND]
+    ref = next(iter(docs.values()))  # the row set's nondimensional variant comes first
     undeclared = []
     for v, nums in docs.items():
         missing = set(ref) - set(nums)
@@ -308,6 +327,9 @@ def compare_numbers(file: str, docs: dict[Variant, dict[str, float]], context: d
                 continue
             model = x / v.factor(kind)
             want = ref[nd_path] / ND.factor(kind)
+            if math.isinf(want) or math.isinf(model):  # e.g. a critical tension that does not exist
+                assert want == model, (file, v.name, path, x, want)
+                continue
             derived = path.startswith("sensitivities.ranked.") and not path.endswith(".value")
             tol = DIFFERENCE_RTOL if derived else rtol
             group = re.sub(r"\[\d+\]", "", nd_path)
@@ -326,8 +348,10 @@ def read_csv(path: Path) -> tuple[list[str], list[list[str]]]:
 
 #: CSV column -> kind (an SI timeseries column's suffix names its unit).
 CSV_KINDS = {
-    "time": "time", "time_s": "time", "y1": "length", "y2": "length", "psi1": "angle", "psi2": "angle",
-    "v1": "speed", "v2": "speed", "r1": "yaw_rate", "r2": "yaw_rate", "delta": "angle", "gamma": "angle",
+    "time": "time", "time_s": "time", "delta": "angle", "gamma": "angle",
+    **{f"{s}{k}": kind for k in range(1, 4) for s, kind in (("y", "length"), ("psi", "angle"), ("v", "speed"),
+                                                            ("r", "yaw_rate"))},
+    "gamma1": "angle", "gamma2": "angle",
     "degree_of_stability": "rate", "critical_frequency": "rate", "degree_design": "rate",
     "degree_pole_placement": "rate", "degree_best_pole_placement": "rate", "n_crossings": "model",
     # hopf.csv
@@ -362,7 +386,7 @@ def csv_kind(column: str, si: bool) -> str | None:
 def compare_csv(file: str, paths: dict[Variant, Path], rtol: float = 1e-9) -> None:
     """Same rows, same text columns, every numeric column equal after conversion (relative to the
     column's largest magnitude for a time series)."""
-    ref_head, ref_rows = read_csv(paths[ND])
+    ref_head, ref_rows = read_csv(next(iter(paths.values())))
     for v, p in paths.items():
         head, rows = read_csv(p)
         assert len(head) == len(ref_head) and len(rows) == len(ref_rows), (file, v.name)
@@ -437,7 +461,7 @@ def report_numbers(html: str) -> dict[str, tuple[float, int, str]]:
 
 
 def compare_report(paths: dict[Variant, Path]) -> None:
-    ref = report_numbers(paths[ND].read_text(encoding="utf-8"))
+    ref = report_numbers(next(iter(paths.values())).read_text(encoding="utf-8"))
     assert len(ref) > 40
     for v, p in paths.items():
         html = p.read_text(encoding="utf-8")
@@ -692,15 +716,19 @@ def scenario_files(tmp_path_factory) -> dict[Variant, Path]:
 @pytest.mark.parametrize("command", sorted(COMMANDS))
 def test_the_same_tow_in_three_units_gives_the_same_answers(command, scenario_files, tmp_path, fmu_dir,
                                                             monkeypatch) -> None:  # fmt: skip
+    monkeypatch.setenv("TOWFMU_FMU_DIR", str(fmu_dir))
+    _compare_command(command, COMMANDS[command], VARIANTS, scenario_files, tmp_path)
+
+
+def _compare_command(command: str, c: Command, variants: tuple, files: dict, tmp_path: Path) -> None:
+    """Run ``c`` on every variant of a row set (the nondimensional one first) and compare its outputs."""
     from towfmu.cli.main import main
 
-    monkeypatch.setenv("TOWFMU_FMU_DIR", str(fmu_dir))
-    c = COMMANDS[command]
     outs = {}
-    for v in VARIANTS:
+    for v in variants:
         out = tmp_path / v.name
         out.mkdir()
-        assert main(c.argv(v, scenario_files[v], out)) == 0, (command, v.name)
+        assert main(c.argv(v, files[v], out)) == 0, (command, v.name)
         outs[v] = out
     if c.compare is not None:
         c.compare(outs)
@@ -716,17 +744,128 @@ def test_the_same_tow_in_three_units_gives_the_same_answers(command, scenario_fi
         orders = docs.pop("order", None)
         if orders:  # the ranking by elasticity is the same, and the tow's speed is one parameter
             assert orders[0] == orders[1] == orders[2]
-            assert "speed" in orders[0] and "trailing.u" not in orders[0] and "leading.u" not in orders[0]
-        if command == "run":  # (c)'s trailing ship is 120 m: its attachment is scanned over [0, 120 m]
-            top = docs[SI_150].pop("margins.parameters.xp2.range[1]")
-            assert top == pytest.approx(SI_150.L2, rel=1e-12)
-            docs[SI_60].pop("margins.parameters.xp2.range[1]")
-            docs[ND].pop("margins.parameters.xp2.range[1]")
+            assert "speed" in orders[0] and not any(o.endswith(".u") for o in orders[0])
+        if command == "run":  # the towed ship's own length bounds its attachment's scan ([0, L_own])
+            for v in variants:
+                for key in [k for k in docs[v] if re.fullmatch(r"margins\.parameters\.(xp2|towlines\[\d+\]"
+                                                                 r"\.attachment_\w+)\.range\[1\]", k)]:  # fmt: skip
+                    top = docs[v].pop(key)
+                    if v.si and key == "margins.parameters.xp2.range[1]" and not v.own:
+                        assert top == pytest.approx(v.L2, rel=1e-12)
         compare_numbers(name, docs, ctx)
     for name in c.csv:
         compare_csv(name, {v: out / name for v, out in outs.items()})
     if c.report:
         compare_report({v: out / "report.html" for v, out in outs.items()})
+
+
+# --------------------------------------------------------------------------- chains as a row set (issue 20)
+
+# A chain of three (scenarios/chain3.json's tow): SLICE towing Kaimalino towing Kaimalino.
+CHAIN = {"tensions": (0.02, 0.01), "length": 1.5, "xa": 0.3, "xf": 0.5, "tc": 1.0, "y1": 0.01}
+CHAIN_ND = Variant("chain_nondimensional", own=(1.0, 1.0, 1.0))
+CHAIN_SI_60 = Variant("chain_SI_60m_5kn", 60.0, 5.0 * KNOT, own=(60.0, 60.0, 60.0))
+CHAIN_SI_150 = Variant("chain_SI_150m_12kn_own_lengths", 150.0, 12.0 * KNOT, own=(150.0, 120.0, 90.0))
+CHAIN_VARIANTS = (CHAIN_ND, CHAIN_SI_60, CHAIN_SI_150)
+
+
+def chain_scenario_dict(v: Variant, name: str = "chain") -> dict:
+    """The chain written in ``v``'s units (every towed ship's coefficients on its own length in SI)."""
+    lines = [{"tension": t, "length": CHAIN["length"], "attachment_leading": CHAIN["xa"],
+              "attachment_trailing": CHAIN["xf"]} for t in CHAIN["tensions"]]  # fmt: skip
+    sim = {"stop_time": STOP, "step_size": STEP, "output_interval": EVERY}
+    if not v.si:
+        return {"name": name, "ships": ["SLICE", "Kaimalino", "Kaimalino"], "towlines": lines,
+                "controller": {"time_constant": CHAIN["tc"], "rudder_limit": 0.4}, "initial": {"y1": CHAIN["y1"]},
+                "simulation": sim}  # fmt: skip
+    L, U = v.L, v.U
+    t, q = L / U, 0.5 * RHO
+    ships = [{"name": "SLICE", "length": L, "coefficients": {k: getattr(SLICE, k) for k in HULL_COEFFICIENT_NAMES},
+              "rudder": {"Ydelta": SLICE.Ydelta, "Ndelta": SLICE.Ndelta}}]  # fmt: skip
+    for own in v.own[1:]:
+        ships.append({"name": "Kaimalino", "length": own,
+                      "coefficients": {k: getattr(KAIMALINO, k) * (L / own) ** DIMENSIONS[k][1]
+                                       for k in HULL_COEFFICIENT_NAMES}})  # fmt: skip
+    return {
+        "name": name, "units": "SI", "speed": U, "water_density": RHO, "ships": ships,
+        "towlines": [{"tension": x["tension"] * q * U**2 * L**2, "length": x["length"] * L,
+                      "attachment_leading": x["attachment_leading"] * L,
+                      "attachment_trailing": x["attachment_trailing"] * L} for x in lines],
+        "controller": {"time_constant": CHAIN["tc"] * t, "rudder_limit": 0.4},
+        "initial": {"y1": CHAIN["y1"] * L},
+        "simulation": {k: x * t for k, x in sim.items()},
+    }  # fmt: skip
+
+
+def _chain_sweep_spec(v: Variant, base: Path) -> dict:
+    ft, ff = v.factor("time"), v.factor("force")
+    return {"study": "sweep", "name": "tc_sweep", "base": str(base),
+            "vary": {"parameter": "tc", "values": [x * ft for x in (0.6, 0.8, 1.0, 1.2, 1.4)]},
+            "series": {"towlines[1].tension": [x * ff for x in (0.005, 0.01)]}}  # fmt: skip
+
+
+def _chain_region_spec(v: Variant, base: Path) -> dict:
+    fl, ft = v.factor("length"), v.factor("time")
+    return {"study": "region", "name": "l2_tc", "base": str(base),
+            "x": {"parameter": "towlines[1].length", "values": [x * fl for x in (0.8, 1.2, 1.6)]},
+            "y": {"parameter": "tc", "values": [x * ft for x in np.linspace(0.4, 2.0, 9)]}}  # fmt: skip
+
+
+def _chain_design_spec(v: Variant, base: Path) -> dict:
+    fl, ff, ft = v.factor("length"), v.factor("force"), v.factor("time")
+    return {"name": "design", "base": str(base),
+            "envelope": {"tension": [0.015 * ff, 0.025 * ff], "length": [1.2 * fl, 1.8 * fl]},
+            "effort": {"pole_placement_time_constant": 1.0 * ft}, "grid": 2, "starts": 1, "candidates": 2}  # fmt: skip
+
+
+#: The commands that take a chain, with the outputs compared (limit-cycle --tc and export-pair: a pair's).
+CHAIN_COMMANDS: dict[str, Command] = {
+    "run": COMMANDS["run"],
+    "sweep": Command(
+        _spec_argv("sweep", _chain_sweep_spec), json=("sweep.json",), csv=("sweep.csv",), context=lambda: {"vary": "tc"}
+    ),  # fmt: skip
+    "region": Command(
+        _spec_argv("region", _chain_region_spec),
+        json=("region.json",),
+        csv=("region.csv", "map.csv"),
+        context=lambda: {"vary": "tc"},
+    ),  # fmt: skip
+    "design": Command(_spec_argv("design", _chain_design_spec), json=("design.json",), csv=("margin_map.csv",)),
+    "uncertainty": COMMANDS["uncertainty"],
+    # a short run: the stable chain's motion decays, and the reference's atol must stay far below it
+    "limit-cycle": Command(
+        lambda v, s, o: [
+            "limit-cycle",
+            str(s),
+            "--engine",
+            "reference",
+            "--stop-time",
+            repr(40 * v.factor("time")),
+            "--out",
+            str(o),
+            "--quiet",
+        ],
+        json=("motion.json",),
+    ),  # fmt: skip
+}
+
+
+@pytest.fixture(scope="module")
+def chain_files(tmp_path_factory) -> dict[Variant, Path]:
+    d = tmp_path_factory.mktemp("chain")
+    out = {}
+    for v in CHAIN_VARIANTS:
+        p = d / f"{v.name}.json"
+        p.write_text(json.dumps(chain_scenario_dict(v)))
+        out[v] = p
+    return out
+
+
+@pytest.mark.parametrize("command", sorted(CHAIN_COMMANDS))
+def test_the_same_chain_in_three_units_gives_the_same_answers(command, chain_files, tmp_path, fmu_dir,
+                                                              monkeypatch) -> None:  # fmt: skip
+    monkeypatch.setenv("TOWFMU_FMU_DIR", str(fmu_dir))
+    _compare_command(command, CHAIN_COMMANDS[command], CHAIN_VARIANTS, chain_files, tmp_path)
 
 
 def test_report_map_puts_the_point_on_the_verdicts_side() -> None:

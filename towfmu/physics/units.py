@@ -208,6 +208,9 @@ SIGNAL_KINDS: Dict[str, str] = {
     "delta": "angle",
     "gamma": "angle",
 }
+#: A chain's too (issue 20): every ship's states y3, psi3, ... and every line's angle gamma1, gamma2, ...
+SIGNAL_KINDS.update({f"{s}{i}": k for i in range(3, 100) for s, k in STATE_KINDS.items()})
+SIGNAL_KINDS.update({f"gamma{j}": "angle" for j in range(1, 100)})
 #: The kind of a prime ship coefficient as a study parameter: prime, on the ship's own length (SI)
 #: or on the reference length (nondimensional); see :meth:`Units.parameter_factor`.
 COEFFICIENT_KIND = "coefficient"
