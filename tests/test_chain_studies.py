@@ -247,3 +247,25 @@ def test_design_cannot_stabilise_the_tandem_tow_from_the_tug() -> None:
     r = design_autopilot(spec)
     assert r.degrees.shape[:2] == (2, 2) and not r.stable_everywhere
     assert r.worst_degree_of_stability > 0.1  # per L/U: the tail's mode the rudder cannot reach
+
+
+def test_a_slack_last_line_leaves_the_pair_and_a_free_hull() -> None:
+    """Metamorphic: with no tension on its last line a 3-chain's spectrum is the pair's (ships 0, 1,
+    line 0) together with the free last hull's (its 4x4, towline-free), whatever that line's length."""
+    from towfmu.linear.chain import chain_matrix, chain_open_loop
+    from towfmu.linear.closed_form import coupled_matrix
+    from towfmu.control.gains import pole_placement_gains
+
+    sc = load_scenario(SCENARIOS / "chain3.json")
+    s0, s1, s2 = sc.ships
+    t0 = sc.towlines[0]
+    k = pole_placement_gains(s0, sc.controller.time_constant)
+    pair = coupled_matrix(dict(s0.coefficients(), name="leading"), dict(s1.coefficients(), name="trailing"),
+                          t0.tension, t0.length, t0.attachment_leading, t0.attachment_trailing, k)  # fmt: skip
+    free = chain_open_loop([s0, s2], [0.0], [1.0], [0.0], [0.0])[0][4:, 4:]  # the last hull, no line
+    want = np.sort_complex(np.concatenate([np.linalg.eigvals(pair), np.linalg.eigvals(free)]))
+    for length in (1.5, 1e3):
+        A = chain_matrix(sc.ships, [t0.tension, 0.0], [t0.length, length], [t0.attachment_leading, 0.3],
+                         [t0.attachment_trailing, 0.5], k)  # fmt: skip
+        got = np.sort_complex(np.linalg.eigvals(A))
+        assert np.allclose(got, want, atol=1e-6)  # the free hull's double zero: to ~sqrt(eps)

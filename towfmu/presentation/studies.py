@@ -36,8 +36,10 @@ def region_text(result: Any) -> str:
     ]
     diff = result.classical_differs()
     if diff:
+        chain = s.base.n_ships > 2
+        who, what = ("each towed ship between its lines", "chain") if chain else ("trailing ship alone", "pair")
         lines.append(
-            f"  classical criteria (trailing ship alone) say stable where the coupled pair is unstable at "
+            f"  classical criteria ({who}) say stable where the coupled {what} is unstable at "
             f"{diff['classical_misses']} of {diff['points']} grid points; unstable where it is stable at "
             f"{diff['classical_pessimistic']}"
         )
