@@ -252,9 +252,9 @@ def test_design_cannot_stabilise_the_tandem_tow_from_the_tug() -> None:
 def test_a_slack_last_line_leaves_the_pair_and_a_free_hull() -> None:
     """Metamorphic: with no tension on its last line a 3-chain's spectrum is the pair's (ships 0, 1,
     line 0) together with the free last hull's (its 4x4, towline-free), whatever that line's length."""
+    from towfmu.control.gains import pole_placement_gains
     from towfmu.linear.chain import chain_matrix, chain_open_loop
     from towfmu.linear.closed_form import coupled_matrix
-    from towfmu.control.gains import pole_placement_gains
 
     sc = load_scenario(SCENARIOS / "chain3.json")
     s0, s1, s2 = sc.ships
