@@ -125,6 +125,9 @@ def tandem_tow_answer() -> str:
     tc_text = (f"no autopilot time constant in [{lo:g}, {hi:g}] s makes it stable"
                if tc.below is None and tc.above is None else "an autopilot time constant changes the verdict")  # fmt: skip
     motion = limit_cycle(nondimensional_twin(sc), engine="reference", signal="y3", hopf=False).verdict
+    from towfmu.studies.clarke_trust import clarke_probability
+
+    cp = clarke_probability(sc)
     model = AnalyticModel(sc)
     fix = {"towlines[1].tension": 50000.0, "towlines[1].attachment_trailing": 45.0}
     d_fix = float(model.degree(model_values(sc, fix))) * u.factor("rate")
@@ -135,6 +138,8 @@ def tandem_tow_answer() -> str:
         f"- margins, each parameter alone: {m.sentence}; {tc_text};",
         f"- nonlinear (towfmu limit-cycle, the monolithic reference): the motion {motion.verdict}, a towline "
         f"passing 90 degrees at t = {motion.stop_time * u.factor('time'):.1f} s;",
+        f"- under Clarke's scatter (every ship's derivatives sampled with their rms error, {cp.valid} valid "
+        f"samples): P(unstable) = {cp.probability:.3g}, 95 % interval [{cp.wilson[0]:.3g}, {cp.wilson[1]:.3g}];",
         f"- a combined change: line 2 at 50 kN (a drogue on barge B adding 20 kN) with barge B's bridle apex "
         f"45 m forward of its midships gives {d_fix:+.4g} 1/s ({'stable' if d_fix < 0 else 'unstable'}).",
         "",

@@ -269,3 +269,12 @@ def test_a_slack_last_line_leaves_the_pair_and_a_free_hull() -> None:
                          [t0.attachment_trailing, 0.5], k)  # fmt: skip
         got = np.sort_complex(np.linalg.eigvals(A))
         assert np.allclose(got, want, atol=1e-6)  # the free hull's double zero: to ~sqrt(eps)
+
+
+def test_clarke_scatter_over_a_chain() -> None:
+    from towfmu.studies.clarke_trust import clarke_probability
+
+    sc = load_scenario(SCENARIOS / "tandem_tow.json")
+    cp = clarke_probability(sc, samples=500)
+    assert cp.ships == ("ships[0]", "ships[1]", "ships[2]") and "ships[2].Nv" in cp.scatter
+    assert cp.nominal_unstable and cp.probability > 0.9

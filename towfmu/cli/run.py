@@ -247,7 +247,7 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
             raise
         print_error(f"linearisation failed: {exc} (nothing simulated; wrote {out_dir / 'scenario.json'})")
         return EXIT_STOPPED
-    args.clarke = None if scenario.is_chain else _clarke_probability(scenario)
+    args.clarke = _clarke_probability(scenario)  # a chain's too: every ship from Clarke sampled
     extra = {"clarke_scatter": args.clarke.to_json_dict()} if args.clarke is not None else None
     _write(lambda: write_linear_json(report, out_dir / "linear.json", extra), out_dir)
     print(report.format())

@@ -210,7 +210,7 @@ def render_report(
 
         analysis = eigen_analysis(analytic_jacobian(scenario))
     units = scenario.user_units
-    if clarke is None and not chain:  # Clarke's scatter over a chain: not yet
+    if clarke is None:
         from towfmu.studies.clarke_trust import clarke_probability
 
         clarke = clarke_probability(scenario)

@@ -13,7 +13,10 @@ __all__ = ["clarke_sentence"]
 
 def clarke_sentence(cp: Any) -> str:
     """One paragraph: P(unstable) under Clarke's scatter, what it says about the verdict."""
-    ships = "both ships'" if len(cp.ships) == 2 else f"the {cp.ships[0]} ship's"
+    if cp.ships and cp.ships[0].startswith("ships["):  # a chain's
+        ships = "every ship's" if len(cp.ships) > 2 else f"{' and '.join(cp.ships)}'"
+    else:
+        ships = "both ships'" if len(cp.ships) == 2 else f"the {cp.ships[0]} ship's"
     lo, hi = cp.wilson
     verdict, other = ("unstable", "stable") if cp.nominal_unstable else ("stable", "unstable")
     agree = cp.probability if cp.nominal_unstable else 1.0 - cp.probability

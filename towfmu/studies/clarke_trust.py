@@ -68,17 +68,20 @@ class ClarkeProbability:
             "ships_from_clarke": list(self.ships),
             "relative_standard_deviation": dict(self.scatter),
             "nominal_unstable": self.nominal_unstable,
-            "method": "closed-form 8x8, autopilot placed on each sample, normal relative errors",
+            "method": "closed form (a pair's 8x8, a chain's 4N x 4N), autopilot placed on each sample, normal "
+            "relative errors",
             "elapsed_s": self.elapsed_s,
         }
 
 
 def clarke_ships(scenario: Scenario) -> tuple[str, ...]:
-    """The roles ("leading", "trailing") of the ships whose derivatives come from Clarke (an SI
-    scenario's ships given by ``particulars``); () for none."""
+    """The roles ("leading", "trailing"; a chain's "ships[k]") of the ships whose derivatives come
+    from Clarke (an SI scenario's ships given by ``particulars``); () for none."""
     if not scenario.is_si:
         return ()
     ships = (scenario.source or {}).get("ships", {})
+    if isinstance(ships, list):  # a chain: its ships by index, "ships[k]"
+        return tuple(f"ships[{k}]" for k, e in enumerate(ships) if isinstance(e, dict) and "particulars" in e)
     return tuple(r for r in ("leading", "trailing") if isinstance(ships.get(r), dict) and "particulars" in ships[r])
 
 
