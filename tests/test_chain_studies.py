@@ -278,3 +278,14 @@ def test_clarke_scatter_over_a_chain() -> None:
     cp = clarke_probability(sc, samples=500)
     assert cp.ships == ("ships[0]", "ships[1]", "ships[2]") and "ships[2].Nv" in cp.scatter
     assert cp.nominal_unstable and cp.probability > 0.9
+
+
+def test_cosim_model_of_a_chain_matches_the_closed_form(fmu_dir) -> None:
+    from towfmu.studies.parameters import CosimModel
+
+    sc = load_scenario(SCENARIOS / "chain3.json")
+    values = {"towlines[1].length": np.array([1.0, 2.0]), "ships[2].Nv": np.array([-0.02, -0.015])}
+    cosim = CosimModel(sc, str(fmu_dir)).matrices(values)
+    analytic = AnalyticModel(sc).matrices(values)
+    assert cosim.shape == analytic.shape == (2, 12, 12)
+    assert np.max(np.abs(cosim - analytic)) < 1e-8 * np.max(np.abs(analytic))
