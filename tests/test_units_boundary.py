@@ -651,7 +651,7 @@ UNIT_KINDS = {"1": "model", "1/rad": "model", "rad": "angle", "m": "length", "s"
 
 def compare_ssp(paths: dict[Variant, Path]) -> None:
     """The packages' parameters, each converted by its declared unit, equal the nondimensional ones."""
-    ref = _ssp_numbers(paths[ND])
+    ref = _ssp_numbers(next(iter(paths.values())))  # the row set's nondimensional variant
     assert len(ref) > 30 and "stopTime" in ref
     for v, p in paths.items():
         nums = _ssp_numbers(p)
@@ -671,11 +671,22 @@ def compare_pair_fmus(paths: dict[Variant, Path]) -> None:
     for v, p in paths.items():
         t = v.factor("time")
         runs[v] = simulate_fmu(str(p), stop_time=3.0 * t, output_interval=STEP * t, step_size=STEP * t)
-    ref = runs[ND]
-    kinds = {"time": "time", "y1": "length", "y2": "length", "psi1": "angle", "psi2": "angle", "v1": "speed",
-             "v2": "speed", "r1": "yaw_rate", "r2": "yaw_rate", "delta": "angle", "gamma": "angle",
-             "towline.sin_gamma": "model"}  # fmt: skip
-    assert set(ref.dtype.names) == set(kinds)
+    ref = next(iter(runs.values()))  # the row set's nondimensional variant
+    state = {"y": "length", "psi": "angle", "v": "speed", "r": "yaw_rate"}
+
+    def kind_of(name: str) -> str | None:  # a pair's or a chain's output (y3, gamma2, towline2.sin_gamma)
+        m = re.fullmatch(r"(y|psi|v|r)\d+", name)
+        if m:
+            return state[m.group(1)]
+        if name == "time":
+            return "time"
+        if name == "delta" or re.fullmatch(r"gamma\d*", name):
+            return "angle"
+        return "model" if name.endswith(".sin_gamma") else None
+
+    kinds = {n: kind_of(n) for n in ref.dtype.names}
+    assert None not in kinds.values(), kinds
+    assert {"y1", "y2", "delta"} <= set(kinds)
     for v, r in runs.items():
         assert r.size == ref.size and r.size > 100
         for name, kind in kinds.items():
@@ -835,6 +846,8 @@ CHAIN_COMMANDS: dict[str, Command] = {
     ),  # fmt: skip
     "design": Command(_spec_argv("design", _chain_design_spec), json=("design.json",), csv=("margin_map.csv",)),
     "uncertainty": COMMANDS["uncertainty"],
+    "export-ssp": COMMANDS["export-ssp"],
+    "export-tow": COMMANDS["export-tow"],
     # a short run: the stable chain's motion decays, and the reference's atol must stay far below it
     "limit-cycle": Command(
         lambda v, s, o: [
