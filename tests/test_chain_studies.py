@@ -289,3 +289,12 @@ def test_cosim_model_of_a_chain_matches_the_closed_form(fmu_dir) -> None:
     analytic = AnalyticModel(sc).matrices(values)
     assert cosim.shape == analytic.shape == (2, 12, 12)
     assert np.max(np.abs(cosim - analytic)) < 1e-8 * np.max(np.abs(analytic))
+
+
+def test_a_spec_may_write_its_chain_base_inline() -> None:
+    from towfmu.studies.spec import parse_spec
+
+    base = json.loads((SCENARIOS / "chain3.json").read_text())
+    spec = parse_spec({"study": "sweep", "name": "s", "base": base, "fixed": {"towlines[1].length": 2.0},
+                       "vary": {"parameter": "tc", "values": [0.8, 1.0]}})  # fmt: skip
+    assert spec.base.n_ships == 3 and spec.base.towlines[1].length == 2.0

@@ -92,7 +92,7 @@ _AXIS_KEYS = ("parameter", "values", "start", "stop", "step", "num")
 _COMMON_KEYS = ("study", "name", "description", "base", "fixed", "method", "extraction")
 _SWEEP_KEYS = (*_COMMON_KEYS, "vary", "series")
 _REGION_KEYS = (*_COMMON_KEYS, "x", "y", "family", "root", "solver", "classical")
-_BASE_KEYS = ("name", "description", "ships", "towline", "controller", "initial", "simulation",
+_BASE_KEYS = ("name", "description", "ships", "towline", "towlines", "controller", "initial", "simulation",
               "units", "speed", "speed_knots", "water_density")  # fmt: skip
 _DEFAULT_SHIPS = {"leading": "SLICE", "trailing": "Kaimalino"}
 _DEFAULT_SIMULATION = {"stop_time": 0.0, "step_size": 0.01}
