@@ -35,8 +35,10 @@ def test_run_prints_the_chains_verdict(fmu_dir, tmp_path, capsys) -> None:
     text = capsys.readouterr().out
     assert "linearised the chain of 3 ships" in text and "=> coupled verdict: stable" in text
     assert "ship 2 (between its line ahead and its line astern" in text and "ship 3 (behind its line" in text
-    assert "least-damped mode: ship 3 moves most" in text and "pair only for now" in text
+    assert "least-damped mode: ship 3 moves most" in text and "pair only for now" not in text
+    assert "shortening the second towline below 1.088 L" in text  # the chain's margins (chain-studies)
     linear = json.loads((out / "linear.json").read_text())
+    assert "towlines[1].length" in linear["margins"]["parameters"] and linear["sensitivities"]["ranked"]
     assert linear["n_ships"] == 3 and linear["verdict"] == "stable" and linear["max_abs_difference"] < 1e-8
     header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
     assert header == ["time", *chain_signal_names(3)]
@@ -45,10 +47,10 @@ def test_run_prints_the_chains_verdict(fmu_dir, tmp_path, capsys) -> None:
     }
 
 
-def test_pair_only_options_refuse_a_chain(tmp_path, capsys) -> None:
-    assert main(["chain3", "--report", "--out", str(tmp_path / "r"), "--stop-time", "0"]) == 2
-    err = capsys.readouterr().err.strip()
-    assert err == "error: ships: a chain of 3 ships: towfmu run --report supports a pair (2 ships) only for now"
+def test_run_report_of_a_chain(tmp_path, capsys) -> None:
+    assert main(["chain3", "--report", "--out", str(tmp_path / "r"), "--stop-time", "0"]) == 0
+    html = (tmp_path / "r" / "report.html").read_text()
+    assert "ships[2] (towed)" in html and "towlines[1].length" in html and "ship that moves most" in html
 
 
 @pytest.mark.parametrize("method", ["analytic", "cosim"])
@@ -57,14 +59,17 @@ def test_run_linearises_a_chain_either_way(fmu_dir, tmp_path, capsys, method: st
     assert "coupled verdict: stable" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("command", ["limit-cycle"])
+@pytest.mark.parametrize("command", ["limit-cycle"])  # with --tc: the Hopf diagram (a chain's motion runs)
 def test_pair_only_commands_refuse_a_chain_naming_themselves(tmp_path, capsys, command: str) -> None:
     from towfmu.cli.main import main as towfmu
 
     out = tmp_path / "x"
-    assert towfmu([command, "chain3", "--out", str(out)]) == 2
+    assert towfmu([command, "chain3", "--tc", "1:2:3", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
-    assert err == f"error: ships: a chain of 3 ships: towfmu {command} supports a pair (2 ships) only for now"
+    assert err == (
+        f"error: ships: a chain of 3 ships: towfmu {command} --tc (or a line override) supports a pair "
+        "(2 ships) only for now"
+    )
 
 
 def test_api_on_a_chain(fmu_dir) -> None:

@@ -229,15 +229,15 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
     from towfmu.linear.stability import stability_report, write_linear_json
 
     try:
-        if scenario.is_chain:  # the chain's verdict; margins and sensitivities: a pair's only for now
+        from towfmu.nonlinear.margins import attach_margins
+
+        if scenario.is_chain:  # the chain's verdict, margins and sensitivities
             from towfmu.linear.chain_stability import chain_stability_report
 
             report = chain_stability_report(scenario, args.linearize, **_system_options(args))
         else:
             report = stability_report(scenario, args.linearize, **_system_options(args))
-            from towfmu.nonlinear.margins import attach_margins
-
-            attach_margins(report, scenario)
+        attach_margins(report, scenario)
     except FmuMissingError as exc:
         hint = "" if "build" in str(exc) else f" (run {build_command()} to build the FMUs)"
         print_error(f"{exc}{hint}")
@@ -247,7 +247,7 @@ def _before_simulation(scenario: Scenario, args: argparse.Namespace, out_dir: Pa
             raise
         print_error(f"linearisation failed: {exc} (nothing simulated; wrote {out_dir / 'scenario.json'})")
         return EXIT_STOPPED
-    args.clarke = None if scenario.is_chain else _clarke_probability(scenario)
+    args.clarke = _clarke_probability(scenario)  # a chain's too: every ship from Clarke sampled
     extra = {"clarke_scatter": args.clarke.to_json_dict()} if args.clarke is not None else None
     _write(lambda: write_linear_json(report, out_dir / "linear.json", extra), out_dir)
     print(report.format())
@@ -352,8 +352,6 @@ def _run(args: argparse.Namespace) -> int:
     interrupts.check("reading the scenario")
     # 1. Validate everything before anything runs.
     scenario = load_with_overrides(args.scenario, args)
-    if args.report:
-        scenario.require_pair("towfmu run --report")
     if args.fmu_dir is not None and not args.fmu_dir.is_dir():
         raise ScenarioError("--fmu-dir", f"no such directory: {args.fmu_dir}")
     try:
@@ -456,7 +454,13 @@ def _chain_end(scenario: Scenario, args: argparse.Namespace, out_dir: Path, resu
     if not args.no_plots:
         between = None if interrupted is not None else (lambda: interrupts.check("plotting", result.stop_time_reached))
         written += _write(lambda: write_chain_plots(result, out_dir, scenario, between=between), out_dir)
-    print(format_chain_summary(result, scenario, mode_period=_mode_period(scenario, args)))
+    summary_text = format_chain_summary(result, scenario, mode_period=_mode_period(scenario, args))
+    print(summary_text)
+    if args.report:
+        path = _write_report(scenario, args, out_dir, result, summary_text)
+        if path is None:
+            return EXIT_STOPPED
+        written.append(path)
     if not args.quiet:
         print(f"wrote        {', '.join(str(p) for p in written)}")
     if interrupted is not None:
