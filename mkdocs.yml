@@ -49,6 +49,9 @@ markdown_extensions:
       slugify: !!python/object/apply:pymdownx.slugs.slugify {kwds: {case: lower}}   # GitHub's anchors
   - pymdownx.superfences
   - pymdownx.details
+  - mdx_truly_sane_lists:   # nested lists indented by 2 (or 3) as on GitHub, not Python-Markdown's 4
+      nested_indent: 2
+      truly_sane: true
 
 plugins:
   - search
