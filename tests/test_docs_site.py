@@ -113,7 +113,11 @@ def test_the_notebooks_ran(site: Path) -> None:
 
 def test_the_api_reference_has_every_public_name(site: Path) -> None:
     hooks = _module(DOCS / "_site" / "hooks.py", "docs_site_hooks")
+    import towfmu
+
     html = "".join(p.read_text(encoding="utf-8") for p in (site / "reference").glob("*/index.html"))
+    documented = [p.rsplit(".", 1)[1] for paths in hooks.reference_groups().values() for p in paths]
+    assert sorted(documented) == sorted(set(towfmu.__all__) - {"__version__"})
     for paths in hooks.reference_groups().values():
         for path in paths:
             assert f'id="{path}"' in html, f"{path} is not in the API reference"

@@ -27,7 +27,7 @@ REFERENCE = (
     ("reference/constants.md", "Names and constants", "The state, signal and gain names; the ships; Clarke's scatter."),
     ("reference/errors.md", "Errors", "What the API raises: every error is a TowfmuError."),
 )
-RESULT_SUFFIXES = ("Result", "Report", "Model", "Analysis", "Point")
+RESULT_SUFFIXES = ("Result", "Report", "Model", "Analysis", "Point", "Points")
 
 
 def _checkout_first() -> None:
@@ -40,13 +40,15 @@ def _checkout_first() -> None:
 
 
 def reference_groups() -> dict[str, list[str]]:
-    """Each reference page -> the dotted paths (module.name) of the public names it documents."""
+    """Each reference page -> the dotted paths (module.name) of the public names it documents
+    (every name of ``towfmu.__all__`` but ``__version__``)."""
     _checkout_first()
     import towfmu
 
     groups: dict[str, list[str]] = {page: [] for page, _, _ in REFERENCE}
-    for name in towfmu.__all__:
-        if name.startswith("__"):
+    public = set(towfmu.__all__)
+    for name in towfmu._EXPORTS:  # in the order the package lists them (grouped by what they are)
+        if name not in public:
             continue
         obj = getattr(towfmu, name)
         module = towfmu._EXPORTS[name]
