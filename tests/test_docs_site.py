@@ -62,14 +62,15 @@ def test_every_docs_page_and_notebook_is_in_the_nav() -> None:
 
 
 def test_a_new_page_is_added_to_the_nav(monkeypatch: pytest.MonkeyPatch, tmp_path: Path) -> None:
-    """A page written later (say docs/tandem-tows.md) lands under "More" without editing mkdocs.yml."""
+    """A page written later lands in its section (docs/tandem-tows.md: the user guide) or under "More",
+    without editing mkdocs.yml."""
     hooks = _module(DOCS / "_site" / "hooks.py", "docs_site_hooks")
     (tmp_path / "notebooks").mkdir()
-    for name in ("user-guide.md", "tandem-tows.md"):
+    for name in ("user-guide.md", "tandem-tows.md", "new-page.md"):
         (tmp_path / name).write_text("# x\n")
     monkeypatch.setattr(hooks, "DOCS", tmp_path)
-    nav = hooks.on_config({"nav": [{"Home": "index.md"}, {"Guide": ["user-guide.md"]}]})["nav"]
-    assert nav[-1] == {"More": ["tandem-tows.md"]}
+    nav = hooks.on_config({"nav": [{"Home": "index.md"}, {"User guide": ["user-guide.md"]}]})["nav"]
+    assert nav == [{"Home": "index.md"}, {"User guide": ["user-guide.md", "tandem-tows.md"]}, {"More": ["new-page.md"]}]
 
 
 def test_notebooks_are_stored_without_outputs() -> None:

@@ -27,6 +27,9 @@ REFERENCE = (
     ("reference/constants.md", "Names and constants", "The state, signal and gain names; the ships; Clarke's scatter."),
     ("reference/errors.md", "Errors", "What the API raises: every error is a TowfmuError."),
 )
+#: the nav section of a page that mkdocs.yml does not list yet (pages written by work in progress);
+#: any other unlisted page goes under "More"
+SECTION_OF = {"tandem-tows.md": "User guide", "explorer.md": "User guide"}
 RESULT_SUFFIXES = ("Result", "Report", "Model", "Analysis", "Point", "Points")
 
 
@@ -129,7 +132,14 @@ def on_config(config: Any) -> Any:
     listed = _listed(nav)
     pages = sorted(p.name for p in DOCS.glob("*.md"))
     notebooks = sorted(f"notebooks/{p.name}" for p in (DOCS / "notebooks").glob("*.ipynb"))
-    more = [p for p in pages if p not in listed]
+    sections = {title: value for item in nav if isinstance(item, dict) for title, value in item.items()}
+    more = []
+    for page in (p for p in pages if p not in listed):
+        section = sections.get(SECTION_OF.get(page, ""))
+        if isinstance(section, list):
+            section.append(page)
+        else:
+            more.append(page)
     examples = [p for p in notebooks if p not in listed]
     if examples:
         nav.append({"More examples": examples})
