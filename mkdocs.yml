@@ -78,6 +78,7 @@ plugins:
             separate_signature: true
             signature_crossrefs: true
             merge_init_into_class: true
+            inherited_members: true   # the results' shared methods (units, to_pandas, plot, ...)
             members_order: source
             filters: ["!^_"]
             heading_level: 2
