@@ -95,7 +95,8 @@ def _write_pairs(fmu_dir: Path) -> list:
     if any(not (fmu_dir / f"{name}.fmu").exists() for name in FMUS):
         return []
     try:
-        pairs = write_scenario_pair_fmus(list(bundled_scenarios().values()), fmu_dir, fmu_dir)
+        files = list(bundled_scenarios().values())  # pairs and chains: the container holds any system
+        pairs = write_scenario_pair_fmus(files, fmu_dir, fmu_dir)
     except TowfmuError as exc:
         print(f"warning: no pair FMUs written: {exc}", file=sys.stderr)
         return []

@@ -35,7 +35,9 @@ __all__ = [
     "Controller",
     "Simulation",
     "Towline",
+    "chain_lists",
     "check_towline_angle",
+    "check_towline_angles",
     "parse_ship",
     "parse_simulation",
 ]
@@ -54,9 +56,10 @@ _SHIP_KEYS = (*HULL_COEFFICIENT_NAMES, *RUDDER_COEFFICIENT_NAMES, "name", "base"
 
 @dataclass(frozen=True)
 class Towline:
-    """The towline: constant ``tension`` T, straight ``length`` l [ship lengths],
-    attachment points [ship lengths from amidships] aft on the leading ship
-    (xp1) and forward on the trailing ship (xp2)."""
+    """A towline: constant ``tension`` T, straight ``length`` l [ship lengths],
+    attachment points [ship lengths from amidships] aft on the ship ahead of it
+    (``attachment_leading``: xp1 of the pair, xa_j of line j of a chain) and forward on
+    the ship astern (``attachment_trailing``: xp2, xf_{j+1})."""
 
     tension: float
     length: float
@@ -260,3 +263,57 @@ def check_towline_angle(initial: Mapping[str, float], towline: Towline) -> None:
             f"the towline starts at or past 90 degrees: sin(gamma) = {s:.6g} "
             f"(y2 + xp2 sin psi2 - y1 + xp1 sin psi1 must be shorter than the towline length {towline.length:g})",
         )
+
+
+def chain_lists(obj: Mapping[str, Any]) -> tuple[list[Any], list[Any]]:
+    """The ship entries (leading first) and the towline entries of a scenario object, in the pair
+    form (``ships: {leading, trailing}``, ``towline``) or the chain form (``ships: [...]``,
+    ``towlines: [...]``, N - 1 lines), checked for shape; with the paths of each entry:
+    ``ships.leading`` / ``ships.trailing`` / ``towline`` or ``ships[k]`` / ``towlines[j]``.
+    Returns ([(path, entry), ...], [(path, entry), ...])."""
+    if "ships" not in obj:
+        raise ScenarioError("ships", "missing")
+    raw = obj["ships"]
+    if isinstance(raw, list):
+        if "towline" in obj:
+            raise ScenarioError("towline", "a list of ships takes towlines: a list of N - 1 towlines")
+        if len(raw) < 2:
+            raise ScenarioError("ships", f"a tow needs at least 2 ships, got {len(raw)}")
+        if "towlines" not in obj:
+            raise ScenarioError("towlines", f"missing (a list of {len(raw) - 1} towlines for {len(raw)} ships)")
+        lines = obj["towlines"]
+        if not isinstance(lines, list):
+            raise ScenarioError("towlines", f"expected a list, got {_type_name(lines)}")
+        if len(lines) != len(raw) - 1:
+            raise ScenarioError(
+                "towlines", f"{len(raw)} ships need {len(raw) - 1} towlines (one between each two), got {len(lines)}"
+            )
+        return [(f"ships[{k}]", v) for k, v in enumerate(raw)], [(f"towlines[{j}]", v) for j, v in enumerate(lines)]
+    if "towlines" in obj:
+        raise ScenarioError("towlines", "goes with a list of ships; a pair takes towline")
+    ships = _check_object(raw, "ships", ("leading", "trailing"))
+    for key in ("leading", "trailing"):
+        if key not in ships:
+            raise ScenarioError(f"ships.{key}", "missing")
+    if "towline" not in obj:
+        raise ScenarioError("towline", "missing")
+    return [("ships.leading", ships["leading"]), ("ships.trailing", ships["trailing"])], [("towline", obj["towline"])]
+
+
+def check_towline_angles(initial: Mapping[str, float], towlines: tuple[Towline, ...]) -> None:
+    """ScenarioError("initial") if a chain's towline starts at or past 90 degrees; ``initial`` holds
+    y1 .. yN, psi1 .. psiN (line j joins ship j and ship j + 1). A pair: :func:`check_towline_angle`."""
+    if len(towlines) == 1:
+        check_towline_angle(initial, towlines[0])
+        return
+    for j, line in enumerate(towlines, start=1):
+        s = towline_sin_gamma(
+            initial[f"y{j}"], initial[f"psi{j}"], initial[f"y{j + 1}"], initial[f"psi{j + 1}"],
+            line.length, line.attachment_leading, line.attachment_trailing,
+        )  # fmt: skip
+        if not abs(s) < 1.0:
+            raise ScenarioError(
+                "initial",
+                f"towline {j} (ship {j} to ship {j + 1}) starts at or past 90 degrees: sin(gamma{j}) = {s:.6g} "
+                f"(y{j + 1} + xf sin psi{j + 1} - y{j} + xa sin psi{j} must be shorter than its length {line.length:g})",
+            )
