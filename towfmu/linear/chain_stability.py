@@ -57,8 +57,8 @@ class ChainStabilityReport:
     extraction: Optional[object] = None  # towfmu.linear.extract.LinearModel
     units: Units = NONDIMENSIONAL_UNITS  # the scenario's (SI or nondimensional), for the text and JSON
     warnings: tuple = ()
-    margins: None = None  # the pair's margins: not for a chain yet (PAIR_ONLY)
-    sensitivities: None = None
+    margins: Optional[object] = None  # towfmu.nonlinear.margins.Margins, attached by the caller
+    sensitivities: Optional[object] = None  # towfmu.studies.sensitivity.Sensitivities, attached by the caller
 
     @property
     def n_ships(self) -> int:

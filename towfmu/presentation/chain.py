@@ -106,7 +106,17 @@ def chain_stability_text(report: Any, units: Units = NONDIMENSIONAL_UNITS) -> st
     else:
         classical = "stable" if report.classical_stable else "unstable"
         lines.append(f"=> coupled verdict: {a.verdict}; classical verdict (every towed ship): {classical}")
-    lines.append(f"note: {PAIR_ONLY}")
+    sens, margins = getattr(report, "sensitivities", None), getattr(report, "margins", None)
+    if sens is not None:
+        from towfmu.presentation.analyses import sensitivities_text
+
+        lines.append(sensitivities_text(sens, units, top=8))
+    if margins is not None:
+        from towfmu.presentation.analyses import margins_text
+
+        lines.append(margins_text(margins, units))
+    else:
+        lines.append(f"note: {PAIR_ONLY}")
     return "\n".join(lines)
 
 
@@ -145,8 +155,9 @@ def chain_stability_json(report: Any, units: Units = NONDIMENSIONAL_UNITS) -> di
             for c in report.classical
         ],
         "classical_stable": report.classical_stable,
-        "not_analysed": PAIR_ONLY,
     }
+    if getattr(report, "margins", None) is None:
+        out["not_analysed"] = PAIR_ONLY
     if units.si:
         r, sc = units.factor("rate"), units.scale
         out["units"] = units_description(units)
@@ -166,6 +177,14 @@ def chain_stability_json(report: Any, units: Units = NONDIMENSIONAL_UNITS) -> di
             "wall_time_s": x.wall_time,
         }
     out["warnings"] = [w.to_json_dict() for w in report.warnings]
+    if getattr(report, "margins", None) is not None:
+        from towfmu.presentation.analyses import margins_json
+
+        out["margins"] = margins_json(report.margins, units)
+    if getattr(report, "sensitivities", None) is not None:
+        from towfmu.presentation.analyses import sensitivities_json
+
+        out["sensitivities"] = sensitivities_json(report.sensitivities, units)
     return out
 
 
