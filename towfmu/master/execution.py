@@ -24,7 +24,6 @@ from towfmu.master.algorithms import Algorithm, make_algorithm
 from towfmu.master.coupling import Coupling
 from towfmu.master.fmu_instance import FmuInstance, check_system_fmus
 from towfmu.master.observers import Observer, ProgressObserver, TimeSeriesRecorder
-from towfmu.names import SIGNAL_NAMES
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, SIGNAL_KINDS, STATE_KINDS, Units
 from towfmu.presentation.result_view import ResultView
 from towfmu.system import SystemDescription
@@ -135,13 +134,11 @@ class SimulationResult(ResultView):
         return pandas.DataFrame({"time": self.time, **{n: self.signals[n] for n in self.signals}})
 
     def plot(self) -> Figure:
-        """The offsets, rudder angle, towline angle and leading heading against time (a matplotlib
-        Figure of four axes; angles drawn in degrees)."""
+        """The offsets, rudder angle, towline angle(s) and heading(s) against time (a matplotlib
+        Figure of four axes; angles drawn in degrees): a pair's or a chain's (y1..yN, psi1..psiN,
+        gamma1..gamma{N-1}). KeyError names the signals missing."""
         from towfmu.presentation.figures import simulation_figure
 
-        missing = [n for n in SIGNAL_NAMES if n not in self.signals]
-        if missing:
-            raise KeyError(f"the result has no signals {missing}")
         return simulation_figure(self.time, self.signals, self.user_units.si, not self.completed)
 
 

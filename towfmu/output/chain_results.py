@@ -19,6 +19,7 @@ import numpy as np
 from towfmu.names import chain_towline_angle_names
 from towfmu.outdir import save_figure
 from towfmu.output.results import motion_trend
+from towfmu.presentation.figures import chain_plots, draw_chain_signals
 from towfmu.scenario import Scenario
 
 __all__ = ["ChainSummary", "format_chain_summary", "summarize_chain", "write_chain_plots"]
@@ -107,33 +108,14 @@ def write_chain_plots(
     out_dir.mkdir(parents=True, exist_ok=True)
     n, si = scenario.n_ships, scenario.is_si
     time = np.asarray(result.time, dtype=float)
-    names = [s.name for s in scenario.ships]
-    plots = {
-        "offsets": ("Ship offsets vs. time", "offset y [m]" if si else "offset y [ship lengths]",
-                    [(f"y{k}", f"y{k} ({names[k - 1]})") for k in range(1, n + 1)], False),
-        "rudder": ("Leading ship rudder angle vs. time", "rudder angle delta [deg]", [("delta", "delta")], True),
-        "towlines": ("Towline angles vs. time", "towline angle gamma [deg]",
-                     [(g, f"{g} (line {j})") for j, g in enumerate(chain_towline_angle_names(n), start=1)], True),
-        "headings": ("Heading angles vs. time", "heading psi [deg]",
-                     [(f"psi{k}", f"psi{k} ({names[k - 1]})") for k in range(1, n + 1)], True),
-    }  # fmt: skip
+    plots = chain_plots(n, [s.name for s in scenario.ships], si)
     paths = []
-    for stem, (caption, ylabel, curves, degrees) in plots.items():
+    for stem, plot in plots.items():
         if between is not None:
             between()
         fig = Figure(figsize=(7.0, 4.0), layout="constrained")
         FigureCanvasAgg(fig)
-        ax = fig.add_subplot()
-        for name, label in curves:
-            y = np.asarray(result.signals[name], dtype=float)
-            ax.plot(time, np.degrees(y) if degrees else y, label=label, linewidth=1.0)
-        if not result.completed and time.size:
-            ax.axvline(time[-1], color="tab:red", linestyle="--", linewidth=0.8, label="run stopped")
-        ax.set_xlabel("time t [s]" if si else "time t [ship lengths at towing speed]")
-        ax.set_ylabel(ylabel)
-        ax.set_title(f"{scenario.name}: {caption}")
-        ax.grid(True, alpha=0.3)
-        ax.legend(loc="best", fontsize="small")
+        draw_chain_signals(fig.add_subplot(), plot, time, result.signals, si, scenario.name, not result.completed)
         path = out_dir / f"{stem}.png"
         save_figure(fig, path, dpi=110)
         paths.append(path)

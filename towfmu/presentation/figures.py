@@ -6,6 +6,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any, Optional
 
 import numpy as np
@@ -14,7 +15,7 @@ from numpy.typing import NDArray
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
 
-__all__ = ["PLOTS", "draw_signals", "eigenvalue_figure", "simulation_figure"]
+__all__ = ["PLOTS", "chain_plots", "draw_chain_signals", "draw_signals", "eigenvalue_figure", "simulation_figure"]
 
 #: The plots of the thesis (Figs. 4-8 and 9-13): file stem -> (title, y label, signals, in degrees).
 PLOTS: dict[str, tuple[str, str, tuple[str, ...], bool]] = {
@@ -60,17 +61,84 @@ def draw_signals(
         ax.legend(loc="best", fontsize="small")
 
 
+def chain_plots(
+    n: int, ship_names: Optional[Sequence[str]] = None, si: bool = False
+) -> dict[str, tuple[str, str, list[tuple[str, str]], bool]]:
+    """A chain of ``n`` ships' four plots: file stem -> (title, y label, [(signal, label)], in degrees):
+    offsets y1..yN, the rudder, the towline angles gamma1..gamma{N-1}, the headings psi1..psiN."""
+    from towfmu.names import chain_towline_angle_names
+
+    names = list(ship_names) if ship_names is not None else [""] * n
+    tag = {1: "leading", n: "last"}
+
+    def label(stem: str, k: int) -> str:
+        who = names[k - 1] or tag.get(k, f"ship {k}")
+        return f"{stem}{k} ({who})"
+
+    return {
+        "offsets": ("Ship offsets vs. time", "offset y [m]" if si else "offset y [ship lengths]",
+                    [(f"y{k}", label("y", k)) for k in range(1, n + 1)], False),
+        "rudder": ("Leading ship rudder angle vs. time", "rudder angle delta [deg]", [("delta", "delta")], True),
+        "towlines": ("Towline angles vs. time", "towline angle gamma [deg]",
+                     [(g, f"{g} (line {j})") for j, g in enumerate(chain_towline_angle_names(n), start=1)], True),
+        "headings": ("Heading angles vs. time", "heading psi [deg]",
+                     [(f"psi{k}", label("psi", k)) for k in range(1, n + 1)], True),
+    }  # fmt: skip
+
+
+def draw_chain_signals(
+    ax: Any,
+    plot: tuple[str, str, list[tuple[str, str]], bool],
+    time: NDArray[Any],
+    signals: dict[str, NDArray[Any]],
+    si: bool = False,
+    title: Optional[str] = None,
+    stopped_early: bool = False,
+) -> None:
+    """Draw one of :func:`chain_plots`' plots into ``ax`` (time (n,) [L/U, or s with ``si``])."""
+    caption, ylabel, curves, degrees = plot
+    for name, text in curves:
+        y = np.asarray(signals[name], dtype=float)
+        ax.plot(time, np.degrees(y) if degrees else y, label=text, linewidth=1.0)
+    if stopped_early and time.size:
+        ax.axvline(time[-1], color="tab:red", linestyle="--", linewidth=0.8, label="run stopped")
+    ax.set_xlabel("time t [s]" if si else "time t [ship lengths at towing speed]")
+    ax.set_ylabel(ylabel)
+    ax.set_title(f"{title}: {caption}" if title else caption)
+    ax.grid(True, alpha=0.3)
+    ax.legend(loc="best", fontsize="small")
+
+
+def _n_ships(signals: dict[str, NDArray[Any]]) -> int:
+    n = 0
+    while f"y{n + 1}" in signals:
+        n += 1
+    return n
+
+
 def simulation_figure(
     time: NDArray[Any], signals: dict[str, NDArray[Any]], si: bool = False, stopped_early: bool = False
 ) -> Figure:
-    """One matplotlib Figure with four of the plots (offsets, rudder, towline, leading heading)."""
+    """One matplotlib Figure with four of the plots: a pair's offsets, rudder, towline and leading
+    heading; a chain's (signals y1..yN, psi1..psiN, delta, gamma1..) offsets, rudder, towline angles
+    and headings (:func:`chain_plots`). KeyError names the signals missing."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
+    from towfmu.names import chain_signal_names
+
+    n = _n_ships(signals)
+    missing = [name for name in chain_signal_names(max(n, 2)) if name not in signals]
+    if missing:
+        raise KeyError(f"the result has no signals {missing}")
     fig = Figure(figsize=(10.0, 6.5), layout="constrained")
     FigureCanvasAgg(fig)
-    for i, stem in enumerate(("offsets", "rudder", "towline", "heading_leading")):
-        draw_signals(fig.add_subplot(2, 2, i + 1), stem, time, signals, si, stopped_early=stopped_early)
+    if n == 2:
+        for i, stem in enumerate(("offsets", "rudder", "towline", "heading_leading")):
+            draw_signals(fig.add_subplot(2, 2, i + 1), stem, time, signals, si, stopped_early=stopped_early)
+        return fig
+    for i, plot in enumerate(chain_plots(n, si=si).values()):
+        draw_chain_signals(fig.add_subplot(2, 2, i + 1), plot, time, signals, si, stopped_early=stopped_early)
     return fig
 
 
