@@ -49,6 +49,39 @@ def test_closed_loop_model_has_no_input_and_named_states() -> None:
     assert np.allclose(np.sort_complex(sys.poles()), np.sort_complex(lin.eigenvalues), rtol=0, atol=1e-12)
 
 
+@pytest.mark.parametrize("name", ["chain3", "tandem_tow"])
+def test_chain_open_loop_closed_in_python_control_recovers_the_closed_loop(name: str) -> None:
+    """A chain of 3 ships (chain3 nondimensional, tandem_tow SI): loop="open" has the rudder as its
+    input and named states in the chain's order; closing it with the scenario's gains in
+    python-control gives loop="closed"'s eigenvalues (the closed form to round-off, the
+    co-simulation to its extractor's accuracy), and the FMUs' rudder column is the closed form's."""
+    control = pytest.importorskip("control")
+    from towfmu.names import chain_state_order
+
+    sc = towfmu.load_scenario(name)
+    order = list(chain_state_order(3))
+    k = feedback_row(sc)
+    assert k.shape == (1, 12) and k[0, order.index("y1")] != 0.0 and not np.any(k[0, 4:])
+    forms = {}
+    for method, tol in (("analytic", 1e-12), ("cosim", 1e-8)):
+        op = forms[method] = towfmu.linearize(sc, method=method, loop="open")
+        closed = towfmu.linearize(sc, method=method)
+        sys = op.to_control()
+        assert list(sys.state_labels) == order and list(sys.input_labels) == ["delta"]
+        assert np.array_equal(op.C, np.eye(12)) and np.array_equal(op.D, np.zeros((12, 1)))
+        loop = control.feedback(sys, k)  # u = -k y, y = x
+        got = np.sort_complex(np.linalg.eigvals(loop.A))
+        want = np.sort_complex(closed.eigenvalues)
+        assert np.max(np.abs(got - want)) < tol * max(1.0, np.max(np.abs(want))), method
+    b_form, b_cosim = forms["analytic"].B, forms["cosim"].B
+    assert np.max(np.abs(b_cosim - b_form)) < 1e-8 * np.max(np.abs(b_form))
+    assert np.flatnonzero(b_form[:, 0]).tolist() == [order.index("v1"), order.index("r1")]  # ship 1's rudder only
+    # the closed loop A - B k is the chain's closed form, independently assembled
+    from towfmu.linear.chain_stability import chain_analytic_jacobian
+
+    assert np.max(np.abs(forms["analytic"].A - b_form @ k - chain_analytic_jacobian(sc))) < 1e-12
+
+
 # --------------------------------------------------------------------------- self-describing results
 
 
@@ -97,6 +130,97 @@ def test_every_result_describes_itself(results: dict[str, ResultView], kind: str
     assert r == r and not (r != r)
     with pytest.raises(TypeError):
         hash(r)
+
+
+#: Every API call on a chain (chain3, 3 ships): quick cases.
+CHAIN_CALLS = {
+    "simulation": lambda: towfmu.simulate("chain3", stop_time=5),
+    "linear": lambda: towfmu.linearize("chain3", method="analytic", loop="open"),
+    "linear_cosim": lambda: towfmu.linearize("chain3"),
+    "stability": lambda: towfmu.stability_report("chain3", method="analytic"),
+    "sweep": lambda: towfmu.sweep({"base": "chain3", "vary": {"parameter": "tc", "values": [0.5, 1.0, 2.0]}}),
+    "region": lambda: towfmu.stability_region(
+        {
+            "base": "chain3",
+            "x": {"parameter": "length", "values": [1.0, 2.0]},
+            "y": {"parameter": "tc", "start": 0.2, "stop": 4.0, "step": 0.4},
+        },
+        workers=1,
+    ),  # fmt: skip
+    "hopf": lambda: towfmu.hopf_points("chain3"),
+    "uncertainty": lambda: towfmu.uncertainty("chain3", spread=0.1, samples=50, tc_samples=0, seed=3),
+    "limit_cycle": lambda: towfmu.limit_cycle("chain3", engine="reference", max_time=30, hopf=False),
+    "design": lambda: towfmu.design_autopilot(
+        {"base": "chain3", "effort": {"pole_placement_time_constant": 1.2}, "starts": 1, "candidates": 4}
+    ),  # fmt: skip
+    "session": lambda: _session_on_chain(),
+}
+
+
+def _session_on_chain() -> ResultView:
+    with towfmu.Session() as s:
+        s.simulate("chain3", stop_time=1)
+        return s.linearize("chain3", loop="open")
+
+
+@pytest.mark.parametrize("kind", CHAIN_CALLS)
+def test_every_call_on_a_chain_describes_itself_or_refuses_clearly(kind: str) -> None:
+    """On a chain each API call returns a self-describing result, or refuses in one error that
+    names the chain (a ScenarioError on the field "ships")."""
+    try:
+        r = CHAIN_CALLS[kind]()
+    except ScenarioError as e:
+        assert e.field == "ships" and "3 ships" in str(e) and "\n" not in str(e), kind
+        return
+    assert isinstance(r, ResultView)
+    assert len(repr(r)) <= MAX_REPR and type(r).__name__ in repr(r)
+    assert r._repr_html_().startswith("<table")
+    assert r.units and all(isinstance(v, str) for v in r.units.values())
+    assert json.loads(json.dumps(r.to_json_dict()))
+    assert len(r.to_pandas()) >= 1
+    assert r == r and not (r != r)
+
+
+def test_chain_stability_report_is_a_result() -> None:
+    """The chain's report: one row per eigenvalue with the ship that moves most (its largest share),
+    units from the one table, SI's rate per second U/L times the model's, the eigenvalue figure."""
+    from matplotlib.figure import Figure
+
+    nd = towfmu.stability_report("chain3", method="analytic", margins=False)
+    df = nd.to_pandas()
+    assert len(df) == 12 and np.allclose(df["real"] + 1j * df["imag"], nd.analysis.analysis.eigenvalues)
+    shares = df[["share1", "share2", "share3"]].to_numpy()
+    assert np.array_equal(df["dominant_ship"].to_numpy(), shares.argmax(axis=1) + 1)
+    assert np.allclose(shares.sum(axis=1), 1.0)
+    assert nd.units["real"] == "U/L" and "degree_of_stability_per_second" not in repr(nd)
+    assert str(nd) == nd.format() and nd.state_order[:5] == ("psi1", "v1", "r1", "y1", "psi2")
+    si = towfmu.stability_report("tandem_tow", method="analytic", margins=False)
+    scale = si.user_units.scale
+    d = si._summary()
+    assert d["degree_of_stability_per_second"] == pytest.approx(d["degree_of_stability"] * scale.speed / scale.length)
+    fig = nd.plot()
+    assert isinstance(fig, Figure) and len(fig.axes[0].lines[-1].get_xdata()) == 12
+    assert nd != si and nd == towfmu.stability_report("chain3", method="analytic", margins=False)
+
+
+@pytest.mark.parametrize("name", ["chain3", "tandem_tow"])
+def test_chain_simulation_plot(name: str) -> None:
+    """A chain's run plots its offsets y1..y3, the rudder, the towline angles gamma1, gamma2 and the
+    headings, the curves being the run's signals (angles in degrees)."""
+    run = towfmu.simulate(name, stop_time=5)
+    fig = run.plot()
+    labels = [[line.get_label() for line in ax.lines] for ax in fig.axes]
+    assert [len(x) for x in labels] == [3, 1, 2, 3]
+    assert labels[2] == ["gamma1 (line 1)", "gamma2 (line 2)"] and labels[0][2].startswith("y3")
+    assert np.array_equal(fig.axes[0].lines[2].get_ydata(), run["y3"])
+    assert np.allclose(fig.axes[2].lines[1].get_ydata(), np.degrees(run["gamma2"]))
+    assert ("[s]" in fig.axes[0].get_xlabel()) == run.user_units.si
+    del run.signals["gamma2"]
+    with pytest.raises(KeyError, match="gamma2"):
+        run.plot()
+    import matplotlib.pyplot as plt
+
+    plt.close("all")
 
 
 def test_units_follow_the_scenario_and_the_one_table() -> None:

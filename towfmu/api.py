@@ -458,9 +458,10 @@ def linearize(
         (Appendix H), written independently of the FMUs on purpose.
     loop : {"closed", "open"}
         ``closed``: the autopilot's feedback in A (B has no column); ``open``: the gains zero and the
-        rudder angle delta [rad] the input, B (8, 1) (``cosim``: the hulls' rates perturbed through
-        the leading hull's rudder input). Closing ``open`` with the scenario's gains,
-        A - B k, gives ``closed`` (see :func:`towfmu.linear.state_space.feedback_row`).
+        rudder angle delta [rad] the input, B (8, 1) (a chain of N ships: (4N, 1), states in
+        :func:`towfmu.names.chain_state_order`; ``cosim``: the hulls' rates perturbed through the
+        leading hull's rudder input). Closing ``open`` with the scenario's gains, A - B k, gives
+        ``closed`` (see :func:`towfmu.linear.state_space.feedback_row`).
     fmu_dir : str or os.PathLike, optional
         Where the built FMUs are (``cosim``).
     progress : bool or callable, default False
@@ -500,15 +501,7 @@ def linearize(
         raise ScenarioError("loop", f"must be one of {', '.join(LOOPS)}, got {loop!r}")
     _check_overrides(overrides, _LINEAR_OVERRIDES, "linearize")
     sc = load_scenario(scenario, **overrides)
-    _check_open_loop(sc, loop)
     return _staged(progress, f"linearize {sc.name}", lambda: _linearize(sc, method, loop, _path(fmu_dir), None))
-
-
-def _check_open_loop(sc: Scenario, loop: str) -> None:
-    if loop == "open" and sc.is_chain:
-        raise ScenarioError(
-            "loop", "the open loop (the rudder as input) is the pair's only for now; a chain: loop='closed'"
-        )
 
 
 def _linearize(sc: Scenario, method: str, loop: str, fmu_dir: Optional[Path], linearizer: Optional[Linearizer]
@@ -519,23 +512,22 @@ def _linearize(sc: Scenario, method: str, loop: str, fmu_dir: Optional[Path], li
     from towfmu.linear.state_space import INPUT_NAMES, open_loop
 
     if method == "analytic":
-        if sc.is_chain:  # the 4N x 4N closed form, in the chain's state order
-            from towfmu.linear.chain_stability import chain_analytic_jacobian
-            from towfmu.names import chain_state_order
-
-            A, order = chain_analytic_jacobian(sc), chain_state_order(sc.n_ships)
-            chain = LinearModel(A, eigen_analysis(A, order), "analytic", {}, 0.0, 0.0, 0.0, state_order=order)
-            chain.user_units = sc.user_units
-            return chain
         from towfmu.linear.stability import analytic_jacobian
+        from towfmu.names import STATE_ORDER, chain_state_order
 
+        order = tuple(chain_state_order(sc.n_ships)) if sc.is_chain else STATE_ORDER  # a chain's: psi1, v1, ...
         if loop == "open":
             A, B = open_loop(sc)
-            model = LinearModel(A, eigen_analysis(A), "analytic", {}, 0.0, 0.0, 0.0, input_matrix=B,
-                                input_names=INPUT_NAMES, loop="open")  # fmt: skip
+            model = LinearModel(A, eigen_analysis(A, order), "analytic", {}, 0.0, 0.0, 0.0, input_matrix=B,
+                                input_names=INPUT_NAMES, loop="open", state_order=order)  # fmt: skip
         else:
-            A = analytic_jacobian(sc)
-            model = LinearModel(A, eigen_analysis(A), "analytic", {}, 0.0, 0.0, 0.0)
+            if sc.is_chain:  # the 4N x 4N closed form
+                from towfmu.linear.chain_stability import chain_analytic_jacobian
+
+                A = chain_analytic_jacobian(sc)
+            else:
+                A = analytic_jacobian(sc)
+            model = LinearModel(A, eigen_analysis(A, order), "analytic", {}, 0.0, 0.0, 0.0, state_order=order)
         model.user_units = sc.user_units
         return model
     from towfmu.linear.extract import Linearizer
@@ -550,7 +542,7 @@ def _linearize(sc: Scenario, method: str, loop: str, fmu_dir: Optional[Path], li
             overrides["controller"] = {**overrides["controller"], **{k: 0.0 for k in GAIN_NAMES}}
         model = lin.linearize(overrides=overrides)
         if loop == "open":
-            model.input_matrix = lin.input_column(overrides=overrides).reshape(8, 1)
+            model.input_matrix = lin.input_column(overrides=overrides).reshape(-1, 1)
             model.input_names = INPUT_NAMES
             model.loop = "open"
     finally:
@@ -1210,7 +1202,6 @@ class Session:
             raise ScenarioError("loop", f"must be one of {', '.join(LOOPS)}, got {loop!r}")
         _check_overrides(overrides, _LINEAR_OVERRIDES, "linearize")
         sc = load_scenario(scenario, **overrides)
-        _check_open_loop(sc, loop)
         lin = None
         if method == "cosim":
             system = towing_chain(sc)

@@ -28,10 +28,18 @@ if TYPE_CHECKING:
     import pandas
     from matplotlib.figure import Figure
 
-__all__ = ["ChainStabilityReport", "chain_analytic_jacobian", "chain_stability_report", "scenario_stability_report"]
+__all__ = [
+    "ChainStabilityReport",
+    "chain_analytic_jacobian",
+    "chain_line_arrays",
+    "chain_stability_report",
+    "scenario_stability_report",
+]
 
 
-def _line_arrays(scenario: Scenario) -> tuple[list[float], list[float], list[float], list[float]]:
+def chain_line_arrays(scenario: Scenario) -> tuple[list[float], list[float], list[float], list[float]]:
+    """Each towline's (tensions, lengths, attachments aft of the ship ahead xa, forward of the ship
+    astern xf) [model units], ship 1's line first: the closed form's arguments."""
     lines = scenario.towlines
     return (
         [t.tension for t in lines],
@@ -44,7 +52,7 @@ def _line_arrays(scenario: Scenario) -> tuple[list[float], list[float], list[flo
 def chain_analytic_jacobian(scenario: Scenario, gains=None) -> np.ndarray:
     """The closed-form 4N x 4N (chain state order) at the scenario's parameters and gains."""
     k = np.asarray(gains if gains is not None else scenario.controller.resolved_gains(scenario.leading), dtype=float)
-    return chain_matrix(scenario.ships, *_line_arrays(scenario), k)
+    return chain_matrix(scenario.ships, *chain_line_arrays(scenario), k)
 
 
 @dataclass(eq=False, repr=False)
@@ -162,7 +170,7 @@ def chain_stability_report(
     else:
         J = A
     diff = float(np.max(np.abs(J - A))) if method == "both" else None
-    classical = chain_classical_criteria(scenario.ships, *_line_arrays(scenario))
+    classical = chain_classical_criteria(scenario.ships, *chain_line_arrays(scenario))
     return ChainStabilityReport(
         scenario.name,
         {"cosim": "cosim", "analytic": "analytic", "both": "cosim+analytic"}[method],

@@ -165,7 +165,7 @@ class LinearModel(ResultView):
         (``loop == "closed"``), or with the rudder as the input (``loop == "open"``: gains zero).
     analysis : EigenAnalysis
         Its eigenvalues (sorted by real part), modes and verdict.
-    input_matrix : ndarray, shape (8, m)
+    input_matrix : ndarray, shape (8, m) (a chain: (4N, m))
         B: dx/dt per unit input, one column per ``input_names`` (the rudder angle delta [rad] for
         ``loop="open"``; no column, m = 0, for the closed loop).
     loop : {"closed", "open"}

@@ -1,8 +1,11 @@
-"""The towing pair as a state-space model with the rudder as its input (for control design).
+"""The towing pair, or a chain of N ships, as a state-space model with the rudder as its input
+(for control design).
 
-dx/dt = A_open x + b delta, with x in :data:`towfmu.names.STATE_ORDER` and the autopilot's
+dx/dt = A_open x + b delta, with x in :data:`towfmu.names.STATE_ORDER` (a chain:
+:func:`towfmu.names.chain_state_order`, psi1, v1, r1, y1, psi2, ...) and the autopilot's
 delta = -k x; closing the loop gives A_open - b k, the closed-loop 8x8 (thesis Appendix H) that
-:func:`towfmu.linear.closed_form.coupled_matrix` writes directly. Model units (per L/U, rad).
+:func:`towfmu.linear.closed_form.coupled_matrix` writes directly (a chain's 4N x 4N:
+:func:`towfmu.linear.chain.chain_matrix`). Model units (per L/U, rad).
 """
 
 from __future__ import annotations
@@ -23,7 +26,14 @@ _GAIN_STATES = {"k_psi": "psi1", "k_v": "v1", "k_r": "r1", "k_y": "y1"}
 
 
 def open_loop(scenario: Scenario) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """The closed form's (A (8, 8), B (8, 1)) of the scenario's pair with the rudder as the input."""
+    """The closed form's (A (8, 8), B (8, 1)) of the scenario's pair with the rudder as the input;
+    a chain's (A (4N, 4N), B (4N, 1)) in its state order."""
+    if scenario.is_chain:
+        from towfmu.linear.chain import chain_open_loop
+        from towfmu.linear.chain_stability import chain_line_arrays
+
+        A, B = chain_open_loop(scenario.ships, *chain_line_arrays(scenario))
+        return np.asarray(A, dtype=float), np.asarray(B, dtype=float)
     tow = scenario.towline
     a = open_loop_matrix(scenario.leading, scenario.trailing, tow.tension, tow.length,
                          tow.attachment_leading, tow.attachment_trailing)  # fmt: skip
@@ -35,7 +45,12 @@ def open_loop(scenario: Scenario) -> tuple[NDArray[np.float64], NDArray[np.float
 
 
 def feedback_row(scenario: Scenario) -> NDArray[np.float64]:
-    """The scenario's gains as the row k (1, 8) in STATE_ORDER with delta = -k x [model units]."""
+    """The scenario's gains as the row k (1, 8) in STATE_ORDER with delta = -k x [model units];
+    a chain's (1, 4N) in its state order (the gains on ship 1's states)."""
+    if scenario.is_chain:
+        from towfmu.linear.chain import chain_gain_row
+
+        return chain_gain_row(scenario.controller.resolved_gains(scenario.leading), scenario.n_ships)
     gains = dict(zip(_GAIN_STATES, scenario.controller.resolved_gains(scenario.leading), strict=True))
     k = np.zeros((1, 8))
     for name, state in _GAIN_STATES.items():
