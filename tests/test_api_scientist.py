@@ -208,6 +208,7 @@ def test_chain_simulation_plot(name: str) -> None:
     """A chain's run plots its offsets y1..y3, the rudder, the towline angles gamma1, gamma2 and the
     headings, the curves being the run's signals (angles in degrees)."""
     run = towfmu.simulate(name, stop_time=5)
+    assert "max|y3|" in repr(run) and run.units["max|y3|"] == run.units["y3"]  # the last ship's peak
     fig = run.plot()
     labels = [[line.get_label() for line in ax.lines] for ax in fig.axes]
     assert [len(x) for x in labels] == [3, 1, 2, 3]

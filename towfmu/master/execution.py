@@ -99,7 +99,7 @@ class SimulationResult(ResultView):
             "algorithm": self.algorithm,
             "wall_time": self.wall_time,
         }
-        for n in ("y1", "y2", "delta"):
+        for n in self._peak_names():
             if n in self.signals and self.signals[n].size:
                 out[f"max|{n}|"] = float(np.max(np.abs(self.signals[n])))
         if not self.completed:
@@ -109,7 +109,14 @@ class SimulationResult(ResultView):
     @property
     def units(self) -> Dict[str, str]:  # the keys of ``run[...]`` too: max|y1| is in y1's unit
         u = super().units
-        return {**u, **{f"max|{n}|": u[n] for n in ("y1", "y2", "delta") if n in u}}
+        return {**u, **{f"max|{n}|": u[n] for n in self._peak_names() if n in u}}
+
+    def _peak_names(self) -> tuple[str, ...]:
+        """The signals whose peaks the summary shows: the leading and the last ship's offsets, the rudder."""
+        n = 2
+        while f"y{n + 1}" in self.signals:
+            n += 1
+        return ("y1", f"y{n}", "delta")
 
     def to_json_dict(self) -> Dict[str, object]:
         """The time series and the run's record as plain JSON types (the columns of ``timeseries.csv``
