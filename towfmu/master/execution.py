@@ -24,7 +24,6 @@ from towfmu.master.algorithms import Algorithm, make_algorithm
 from towfmu.master.coupling import Coupling
 from towfmu.master.fmu_instance import FmuInstance, check_system_fmus
 from towfmu.master.observers import Observer, ProgressObserver, TimeSeriesRecorder
-from towfmu.names import SIGNAL_NAMES
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, SIGNAL_KINDS, STATE_KINDS, Units
 from towfmu.presentation.result_view import ResultView
 from towfmu.system import SystemDescription
@@ -100,7 +99,7 @@ class SimulationResult(ResultView):
             "algorithm": self.algorithm,
             "wall_time": self.wall_time,
         }
-        for n in ("y1", "y2", "delta"):
+        for n in self._peak_names():
             if n in self.signals and self.signals[n].size:
                 out[f"max|{n}|"] = float(np.max(np.abs(self.signals[n])))
         if not self.completed:
@@ -110,7 +109,14 @@ class SimulationResult(ResultView):
     @property
     def units(self) -> Dict[str, str]:  # the keys of ``run[...]`` too: max|y1| is in y1's unit
         u = super().units
-        return {**u, **{f"max|{n}|": u[n] for n in ("y1", "y2", "delta") if n in u}}
+        return {**u, **{f"max|{n}|": u[n] for n in self._peak_names() if n in u}}
+
+    def _peak_names(self) -> tuple[str, ...]:
+        """The signals whose peaks the summary shows: the leading and the last ship's offsets, the rudder."""
+        n = 2
+        while f"y{n + 1}" in self.signals:
+            n += 1
+        return ("y1", f"y{n}", "delta")
 
     def to_json_dict(self) -> Dict[str, object]:
         """The time series and the run's record as plain JSON types (the columns of ``timeseries.csv``
@@ -135,13 +141,11 @@ class SimulationResult(ResultView):
         return pandas.DataFrame({"time": self.time, **{n: self.signals[n] for n in self.signals}})
 
     def plot(self) -> Figure:
-        """The offsets, rudder angle, towline angle and leading heading against time (a matplotlib
-        Figure of four axes; angles drawn in degrees)."""
+        """The offsets, rudder angle, towline angle(s) and heading(s) against time (a matplotlib
+        Figure of four axes; angles drawn in degrees): a pair's or a chain's (y1..yN, psi1..psiN,
+        gamma1..gamma{N-1}). KeyError names the signals missing."""
         from towfmu.presentation.figures import simulation_figure
 
-        missing = [n for n in SIGNAL_NAMES if n not in self.signals]
-        if missing:
-            raise KeyError(f"the result has no signals {missing}")
         return simulation_figure(self.time, self.signals, self.user_units.si, not self.completed)
 
 
