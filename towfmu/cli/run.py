@@ -427,9 +427,15 @@ def _run(args: argparse.Namespace) -> int:
         )  # fmt: skip
 
     summary = summarize(result, scenario, gains, mode_period=_mode_period(scenario, args))
-    print(format_summary(summary))
+    return _finish(scenario, args, out_dir, result, written, interrupted, format_summary(summary))
+
+
+def _finish(scenario: Scenario, args: argparse.Namespace, out_dir: Path, result: Any, written: list,
+            interrupted: Any, summary_text: str) -> int:  # fmt: skip
+    """The end of a run, a pair's or a chain's: the summary, the report, what was written, the exit status."""
+    print(summary_text)
     if args.report:
-        path = _write_report(scenario, args, out_dir, result, format_summary(summary))
+        path = _write_report(scenario, args, out_dir, result, summary_text)
         if path is None:
             return EXIT_STOPPED
         written.append(path)
@@ -455,23 +461,7 @@ def _chain_end(scenario: Scenario, args: argparse.Namespace, out_dir: Path, resu
         between = None if interrupted is not None else (lambda: interrupts.check("plotting", result.stop_time_reached))
         written += _write(lambda: write_chain_plots(result, out_dir, scenario, between=between), out_dir)
     summary_text = format_chain_summary(result, scenario, mode_period=_mode_period(scenario, args))
-    print(summary_text)
-    if args.report:
-        path = _write_report(scenario, args, out_dir, result, summary_text)
-        if path is None:
-            return EXIT_STOPPED
-        written.append(path)
-    if not args.quiet:
-        print(f"wrote        {', '.join(str(p) for p in written)}")
-    if interrupted is not None:
-        raise Interrupted(interrupted, result.stop_time_reached, f"the run; results up to then in {out_dir}")
-    if not result.completed:
-        print(
-            f"stopped early at t = {result.stop_time_reached:g}: {result.message}; results up to then in {out_dir}",
-            file=sys.stderr,
-        )
-        return EXIT_STOPPED
-    return EXIT_OK
+    return _finish(scenario, args, out_dir, result, written, interrupted, summary_text)
 
 
 if __name__ == "__main__":
