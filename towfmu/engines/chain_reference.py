@@ -26,6 +26,7 @@ from typing import Optional, Union
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from towfmu.engines.support import ivp_result
 from towfmu.master.execution import SimulationResult
 from towfmu.names import chain_state_order, chain_towline_angle_names
 from towfmu.physics.equations import (
@@ -184,21 +185,4 @@ def solve_chain_reference(
     signals["delta"] = delta
     for j, name in enumerate(chain_towline_angle_names(ode.n)):
         signals[name] = gam[j].copy()
-    completed = sol.status == 0
-    stop = float(sol.t_events[0][0]) if sol.status == 1 else float(sol.t[-1]) if len(sol.t) else 0.0
-    message = (
-        "completed"
-        if completed
-        else (f"a towline angle past 90 degrees at t = {sol.t_events[0][0]:.6g}" if sol.status == 1 else sol.message)
-    )
-    return SimulationResult(
-        time=sol.t.copy(),
-        signals=signals,
-        completed=completed,
-        message=message,
-        stop_time_reached=stop,
-        wall_time=_time.perf_counter() - wall0,
-        algorithm=f"solve_ivp {method} rtol={rtol:g}",
-        step_size=0.0,
-        n_steps=int(sol.nfev),
-    )
+    return ivp_result(sol, signals, "a towline angle past 90 degrees", method, rtol, wall0)

@@ -16,6 +16,7 @@ from typing import Optional, Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from towfmu.engines.support import ivp_result
 from towfmu.master.execution import SimulationResult
 from towfmu.names import STATE_ORDER
 from towfmu.physics.equations import (
@@ -120,21 +121,4 @@ def solve_reference(
     signals = {name: x[i].copy() for i, name in enumerate(STATE_ORDER)}
     alg = np.array([ode.algebraic(x[:, j]) for j in range(x.shape[1])]).reshape(-1, 3)
     signals["gamma"], signals["delta"] = alg[:, 1].copy(), alg[:, 2].copy()
-    completed = sol.status == 0
-    stop = float(sol.t_events[0][0]) if sol.status == 1 else float(sol.t[-1]) if len(sol.t) else 0.0
-    message = (
-        "completed"
-        if completed
-        else (f"towline angle past 90 degrees at t = {sol.t_events[0][0]:.6g}" if sol.status == 1 else sol.message)
-    )
-    return SimulationResult(
-        time=sol.t.copy(),
-        signals=signals,
-        completed=completed,
-        message=message,
-        stop_time_reached=stop,
-        wall_time=_time.perf_counter() - wall0,
-        algorithm=f"solve_ivp {method} rtol={rtol:g}",
-        step_size=0.0,
-        n_steps=int(sol.nfev),
-    )
+    return ivp_result(sol, signals, "towline angle past 90 degrees", method, rtol, wall0)

@@ -10,6 +10,7 @@ import this module; nothing here imports an adapter or the registry
 from __future__ import annotations
 
 import math
+import time as _time
 from pathlib import Path
 from typing import Dict, Mapping, Optional, Sequence, Tuple
 
@@ -124,3 +125,26 @@ def max_differences(
             raise ValueError(f"{name}: no overlap with lag {lag}")
         out[name] = float(np.max(np.abs(b[:m] - a[:m])))
     return out
+
+
+def ivp_result(sol, signals: dict, past_limit: str, method: str, rtol: float, wall0: float) -> SimulationResult:
+    """The SimulationResult of a solve_ivp solution ``sol`` whose first event is a towline past 90
+    degrees (``past_limit`` names it in the message); ``wall0``: perf_counter() at the start."""
+    completed = sol.status == 0
+    stop = float(sol.t_events[0][0]) if sol.status == 1 else float(sol.t[-1]) if len(sol.t) else 0.0
+    message = (
+        "completed"
+        if completed
+        else (f"{past_limit} at t = {sol.t_events[0][0]:.6g}" if sol.status == 1 else sol.message)
+    )
+    return SimulationResult(
+        time=sol.t.copy(),
+        signals=signals,
+        completed=completed,
+        message=message,
+        stop_time_reached=stop,
+        wall_time=_time.perf_counter() - wall0,
+        algorithm=f"solve_ivp {method} rtol={rtol:g}",
+        step_size=0.0,
+        n_steps=int(sol.nfev),
+    )
