@@ -198,7 +198,7 @@ def test_pair_only_commands_refuse_a_chain_in_one_line(tmp_path, capsys) -> None
     from towfmu.cli.main import main
 
     chain = str(SCENARIOS / "tandem_tow.json")
-    for argv, what in ((["limit-cycle", chain, "--tc", "5:20:4"], "towfmu limit-cycle --tc"),):
+    for argv, what in ((["limit-cycle", chain, "--tension", "50000"], "towfmu limit-cycle --tension"),):
         assert main([*argv, "--out", str(tmp_path / argv[0])]) == 2
         err = capsys.readouterr().err.strip().splitlines()
         assert len(err) == 1 and err[0].startswith("error: ships: a chain of 3 ships") and what in err[0]

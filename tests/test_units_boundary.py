@@ -189,8 +189,8 @@ FIELD_KINDS: dict[str, list[tuple[str, str]]] = {
         (r"^margins\.least_damped_mode\.(damping_ratio|share\.[\w ]+)$", "model"),
         (r"^margins\.hopf\.(tc|period)$", "time"),
         (r"^margins\.hopf\.l1$", "model"),
-        (r"^margins\.hopf\.(basin_edge\.(y1|y2)|basin_edge_y1)$", "length"),
-        (r"^margins\.hopf\.basin_edge\.(psi1|psi2|delta|gamma)$", "angle"),
+        (r"^margins\.hopf\.(basin_edge\.y\d+|basin_edge_y1)$", "length"),
+        (r"^margins\.hopf\.basin_edge\.(psi\d+|delta|gamma\d*)$", "angle"),
         (r"^sensitivities\.(degree_of_stability|critical_eigenvalue\[\d\])$", "rate"),
         (r"^sensitivities\.ranked\.([\w.\[\]]+)\.value$", "param:1"),
         (
@@ -360,6 +360,9 @@ CSV_KINDS = {
     "A_psi2": "angle", "A_delta": "angle", "A_gamma": "angle", "peak_y2": "length", "peak_delta": "angle",
     "saturated_fraction": "model", "first_saturation": "time", "max_gamma_deg": "model",
     "normal_form_A_y2": "length", "normal_form_A_delta": "angle", "wall_time_s": "skip",
+    # a chain's hopf.csv: every ship's and line's amplitudes, the last ship's peak and normal form
+    **{f"{c}y3": "length" for c in ("A_", "peak_", "normal_form_A_")}, "A_psi3": "angle", "A_gamma1": "angle",
+    "A_gamma2": "angle",
 }  # fmt: skip
 
 
@@ -832,7 +835,7 @@ def _chain_design_spec(v: Variant, base: Path) -> dict:
             "effort": {"pole_placement_time_constant": 1.0 * ft}, "grid": 2, "starts": 1, "candidates": 2}  # fmt: skip
 
 
-#: The commands that take a chain, with the outputs compared (limit-cycle --tc and export-pair: a pair's).
+#: The commands that take a chain, with the outputs compared (export-pair: a pair's).
 CHAIN_COMMANDS: dict[str, Command] = {
     "run": COMMANDS["run"],
     "sweep": Command(
@@ -862,6 +865,28 @@ CHAIN_COMMANDS: dict[str, Command] = {
             "--quiet",
         ],
         json=("motion.json",),
+    ),  # fmt: skip
+    # the Hopf diagram: two TCs around the chain's TC_crit, the small start, short runs
+    "limit-cycle:diagram": Command(
+        lambda v, s, o: [
+            "limit-cycle",
+            str(s),
+            "--engine",
+            "reference",
+            "--tc",
+            f"{1.1 * v.factor('time')!r}:{1.4 * v.factor('time')!r}:2",
+            "--starts",
+            repr(0.01 * v.factor("length")),
+            "--stop-time",
+            repr(40 * v.factor("time")),
+            "--workers",
+            "1",
+            "--out",
+            str(o),
+            "--quiet",
+            "--no-plot",
+        ],
+        csv=("hopf.csv",),
     ),  # fmt: skip
 }
 

@@ -206,8 +206,8 @@ def _number(text: str, field: str) -> float:
 
 def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
     loaded = load_scenario(args.scenario)
-    if args.tc is not None or any(getattr(args, o) is not None for o in ("tension", "length", "xp1", "xp2")):
-        loaded.require_pair("towfmu limit-cycle --tc (or a line override)")  # the Hopf diagram: a pair's for now
+    if any(getattr(args, o) is not None for o in ("tension", "length", "xp1", "xp2")):
+        loaded.require_pair("towfmu limit-cycle --tension/--length/--xp1/--xp2")  # a pair's one line
     given = _overrides(loaded, args)
     units = given.user_units
     ft, fl = units.factor("time"), units.factor("length")
@@ -247,9 +247,9 @@ def _run(args: argparse.Namespace) -> tuple[str, list[Path]]:
     starts = [x / fl for x in _list(args.starts, "--starts")] if args.starts is not None else None
     if starts is not None:
         for a in starts:
-            if a >= scenario.towline.length:
+            if a >= scenario.towlines[0].length:
                 raise ScenarioError("--starts", f"y1(0) = {a * fl:g} puts the towline past 90 degrees "
-                                    f"(l = {scenario.towline.length * fl:g})")  # fmt: skip
+                                    f"(l = {scenario.towlines[0].length * fl:g})")  # fmt: skip
     edges = [x / ft for x in _list(args.edges, "--edges")] if args.edges is not None else None
     from towfmu.studies.executors import make_executor
 

@@ -67,6 +67,18 @@ class PairOde:
         return [dv2, dr2, dv1, dr1, dy2, dy1, dpsi2, dpsi1]
 
 
+def chain_ode(scenario: Scenario, gains: Optional[Sequence[float]] = None):
+    """The scenario's :class:`towfmu.engines.chain_reference.ChainOde` (any N; nondimensional; chain
+    state order), gains (k_psi, k_v, k_r, k_y) default the controller's."""
+    from towfmu.engines.chain_reference import ChainOde
+
+    lines = scenario.towlines
+    k = gains if gains is not None else scenario.controller.resolved_gains(scenario.leading)
+    return ChainOde(scenario.ships, [t.tension for t in lines], [t.length for t in lines],
+                    [t.attachment_leading for t in lines], [t.attachment_trailing for t in lines], k,
+                    scenario.controller.rudder_limit)  # fmt: skip
+
+
 def initial_state(scenario: Scenario) -> np.ndarray:
     """The scenario's initial state in STATE_ORDER."""
     return np.array([scenario.initial.get(n, 0.0) for n in STATE_ORDER], dtype=float)
@@ -90,13 +102,9 @@ def solve_reference(
         n = int(round(sim.stop_time / sim.output_interval))
         t_eval = np.linspace(0.0, n * sim.output_interval / scenario.scale.time, n + 1)
     if scenario.n_ships > 2:  # a chain: its monolithic ODE (towfmu.engines.chain_reference)
-        from towfmu.engines.chain_reference import ChainOde, chain_initial_state, solve_chain_reference
+        from towfmu.engines.chain_reference import chain_initial_state, solve_chain_reference
 
-        lines = scenario.towlines
-        k = gains if gains is not None else scenario.controller.resolved_gains(scenario.leading)
-        ode = ChainOde(scenario.ships, [t.tension for t in lines], [t.length for t in lines],
-                       [t.attachment_leading for t in lines], [t.attachment_trailing for t in lines], k,
-                       scenario.controller.rudder_limit)  # fmt: skip
+        ode = chain_ode(scenario, gains)
         return solve_chain_reference(ode, chain_initial_state(scenario.n_ships, scenario.initial), t_eval, rtol,
                                      atol, method)  # fmt: skip
     ode = PairOde(scenario, gains)

@@ -114,7 +114,7 @@ def basin_edge(
     """
     wall0 = _time.perf_counter()
     if hi is None:
-        hi = 0.95 * scenario.towline.length
+        hi = 0.95 * scenario.towlines[0].length
     zero = {k: 0.0 for k in scenario.initial}
     runs: list[tuple[float, str, float]] = []
     last: dict[bool, SimulationResult] = {}

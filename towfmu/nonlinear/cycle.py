@@ -296,7 +296,7 @@ def limit_cycle(
     hp: Optional[HopfPoint] = None
     if isinstance(hopf, HopfPoint):
         hp = hopf
-    elif hopf and scenario.n_ships == 2:  # the normal form: a pair's for now
+    elif hopf:
         hp = nearest_hopf(scenario)
     nf = hp.cycle(lin.eigenvalue) if hp is not None else None
     return LimitCycleResult(

@@ -59,6 +59,7 @@ class HopfDiagram:
     curve_tc: NDArray = field(default_factory=lambda: np.zeros(0))
     curve_eigenvalue: NDArray = field(default_factory=lambda: np.zeros(0, dtype=complex))
     edges: list[BasinEdge] = field(default_factory=list)
+    n_ships: int = 2  # a chain's: tension, length, xp1, xp2 are then its first line's
 
     @property
     def tc_crit(self) -> Optional[float]:
@@ -98,7 +99,8 @@ def hopf_diagram(
     edge_options: Optional[Mapping[str, Any]] = None,
     **options: Any,
 ) -> HopfDiagram:
-    """Cycle amplitude against TC at the base scenario's T, l, xp1, xp2 and rudder limit.
+    """Cycle amplitude against TC at the base scenario's T, l, xp1, xp2 (every line's, a chain's)
+    and rudder limit.
 
     For each TC in ``tc_values`` and each initial offset y1(0) in ``initial_amplitudes`` [ship
     lengths] (all other states zero, as the thesis' runs) :func:`limit_cycle` classifies the
@@ -117,7 +119,7 @@ def hopf_diagram(
         if not (t > 0.0 and math.isfinite(t)):
             raise ScenarioError("tc", f"must be > 0, got {t:g}")
     if initial_amplitudes is None:
-        initial_amplitudes = (0.01, 0.5 * base_scenario.towline.length)
+        initial_amplitudes = (0.01, 0.5 * base_scenario.towlines[0].length)
     starts = tuple(float(a) for a in initial_amplitudes)
     if not starts:
         raise ScenarioError("starts", "no initial offsets")
@@ -144,14 +146,14 @@ def hopf_diagram(
     pad = 0.05 * (hi - lo if hi > lo else hi)
     curve = np.linspace(max(lo - pad, 1e-3), hi + pad, 121)
     eig = np.array([linear_prediction(with_time_constant(base_scenario, t)).eigenvalue for t in curve])
-    tow = base_scenario.towline
+    tow = base_scenario.towlines[0]
     diagram = HopfDiagram(
         name=base_scenario.name, tension=tow.tension, length=tow.length, xp1=tow.attachment_leading,
         xp2=tow.attachment_trailing, rudder_limit=base_scenario.controller.rudder_limit, hopf=hopf, rows=rows,
         starts=starts, signal=options.get("signal", "y2"), engine=options.get("engine", "cosim"),
         step_size=options.get("step_size", DEFAULT_STEP), max_time=options.get("max_time", 2000.0),
         elapsed=_time.perf_counter() - t0, executor=ex.description, curve_tc=curve, curve_eigenvalue=eig,
-        edges=edge_list,
+        edges=edge_list, n_ships=base_scenario.n_ships,
     )  # fmt: skip
     if interrupted is not None:
         interrupted.partial = diagram

@@ -279,7 +279,7 @@ def compute_margins(
     parameters: which of :data:`MARGIN_PARAMETERS` (``tc`` is skipped for a controller given by
     fixed gains); a chain's default is every line's tension, length and attachment points by
     their indexed names (:func:`towfmu.studies.parameters.scenario_parameters`); hopf: also the
-    nearest Hopf point's type and the normal-form basin edge (TC controllers; a pair only).
+    nearest Hopf point's type and the normal-form basin edge (TC controllers; a pair or a chain).
     Nondimensional throughout.
     """
     from towfmu.studies.parameters import (
@@ -308,9 +308,7 @@ def compute_margins(
         own = attachment_limit(scenario, name) if _is_attachment(name) else 1.0
         out[name] = _margin(model, name, float(value), own)
     hp = None
-    if chain and hopf and "tc" in out:
-        notes.append("no normal form (Hopf type, basin edge) for a chain yet: see towfmu limit-cycle")
-    elif hopf and "tc" in out:
+    if hopf and "tc" in out:
         try:
             hp = _hopf(scenario, out["tc"], mode.eigenvalue, degree)
         except Exception as exc:  # the normal form is a refinement: say why it is missing, keep the margins

@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from towfmu.errors import ScenarioError
-from towfmu.names import STATE_ORDER
+from towfmu.names import STATE_ORDER, chain_state_order, chain_towline_angle_names
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, Units
 from towfmu.presentation.result_view import ResultView, equal_values
 from towfmu.scenario import Controller, Scenario
@@ -77,15 +77,15 @@ def critical_time_constant(
     return [(float(r), int(d)) for r, d in zip(roots, sign, strict=True)]
 
 
-def _multilinear(f: Any, h: float) -> tuple[Any, Any]:
-    """B(a, b) and C(a, b, c): the second and third derivatives of f at 0, applied to complex
-    vectors, by central differences with step h."""
+def _multilinear(f: Any, h: float, n: int = 8) -> tuple[Any, Any]:
+    """B(a, b) and C(a, b, c): the second and third derivatives of f: R^n -> R^n at 0, applied to
+    complex vectors, by central differences with step h."""
 
     def b_real(u: NDArray, v: NDArray) -> NDArray:
         return (f(h * (u + v)) - f(h * (u - v)) - f(h * (v - u)) + f(-h * (u + v))) / (4.0 * h * h)
 
     def c_real(u: NDArray, v: NDArray, w: NDArray) -> NDArray:
-        tot = np.zeros(8)
+        tot = np.zeros(n)
         for s1 in (1.0, -1.0):
             for s2 in (1.0, -1.0):
                 for s3 in (1.0, -1.0):
@@ -96,7 +96,7 @@ def _multilinear(f: Any, h: float) -> tuple[Any, Any]:
         return (a.real, 1.0), (a.imag, 1j)
 
     def B(a: NDArray, b: NDArray) -> NDArray:
-        out = np.zeros(8, dtype=complex)
+        out = np.zeros(n, dtype=complex)
         for ua, ca in parts(a):
             for ub, cb in parts(b):
                 if ua.any() and ub.any():
@@ -104,7 +104,7 @@ def _multilinear(f: Any, h: float) -> tuple[Any, Any]:
         return out
 
     def C(a: NDArray, b: NDArray, c: NDArray) -> NDArray:
-        out = np.zeros(8, dtype=complex)
+        out = np.zeros(n, dtype=complex)
         for ua, ca in parts(a):
             for ub, cb in parts(b):
                 for uc, cc in parts(c):
@@ -115,26 +115,43 @@ def _multilinear(f: Any, h: float) -> tuple[Any, Any]:
     return B, C
 
 
-def first_lyapunov(scenario: Scenario, h: float = 2e-3) -> tuple[complex, complex, NDArray, float]:
-    """The cubic normal-form coefficient at the scenario's (Hopf) parameters.
+def _ode_and_jacobian(scenario: Scenario) -> tuple[Any, NDArray]:
+    """The monolithic right-hand side f(x) and its closed-form Jacobian at x = 0: a pair's
+    (thesis state order, 8) or a chain's (:func:`towfmu.names.chain_state_order`, 4N)."""
+    if scenario.n_ships > 2:
+        from towfmu.engines.reference import chain_ode
+        from towfmu.linear.chain_stability import chain_analytic_jacobian
 
-    Returns (lambda, c1, q, l1): the critical eigenvalue [1/time unit], Kuznetsov's
-    c1 = <p, C(q,q,q*) + B(q*, h20) + 2 B(q, h11)> / 2 with h11 = -A^-1 B(q,q*),
-    h20 = (2 i omega - A)^-1 B(q,q), the critical eigenvector q (thesis state order, |q| = 1,
-    <p, q> = 1) and l1 = Re(c1) / omega. On the centre manifold z' = lambda z + c1 z |z|^2,
-    x ~ 2 Re(z q): a cycle of |z|^2 = -Re(lambda) / Re(c1), frequency Im(lambda) + Im(c1) |z|^2.
-    The system is odd (f(-x) = -f(x)), so B vanishes; it is computed anyway. The rudder
-    saturation is not smooth: the normal form holds while the rudder stays inside its limit.
-    """
-    from towfmu.engines.reference import PairOde
-    from towfmu.linear.stability import analytic_jacobian
+        ode: Any = chain_ode(scenario)
+        A = chain_analytic_jacobian(scenario)
+    else:
+        from towfmu.engines.reference import PairOde
+        from towfmu.linear.stability import analytic_jacobian
 
-    ode = PairOde(scenario)
+        ode = PairOde(scenario)
+        A = analytic_jacobian(scenario)
 
     def f(x: NDArray) -> NDArray:
         return np.asarray(ode(0.0, x), dtype=float)
 
-    A = analytic_jacobian(scenario)
+    return f, A
+
+
+def first_lyapunov(scenario: Scenario, h: float = 2e-3) -> tuple[complex, complex, NDArray, float]:
+    """The cubic normal-form coefficient at the scenario's (Hopf) parameters, a pair or a chain.
+
+    Returns (lambda, c1, q, l1): the critical eigenvalue [1/time unit], Kuznetsov's
+    c1 = <p, C(q,q,q*) + B(q*, h20) + 2 B(q, h11)> / 2 with h11 = -A^-1 B(q,q*),
+    h20 = (2 i omega - A)^-1 B(q,q), the critical eigenvector q (a pair: thesis state order, 8;
+    a chain: :func:`towfmu.names.chain_state_order`, 4N; |q| = 1, <p, q> = 1) and
+    l1 = Re(c1) / omega. On the centre manifold z' = lambda z + c1 z |z|^2, x ~ 2 Re(z q): a
+    cycle of |z|^2 = -Re(lambda) / Re(c1), frequency Im(lambda) + Im(c1) |z|^2. The right-hand
+    side is the monolithic reference's (:mod:`towfmu.engines.reference`, :mod:`towfmu.engines.chain_reference`).
+    The system is odd (f(-x) = -f(x)), so B vanishes; it is computed anyway. The rudder
+    saturation is not smooth: the normal form holds while the rudder stays inside its limit.
+    """
+    f, A = _ode_and_jacobian(scenario)
+    n = A.shape[0]
     w, V = np.linalg.eig(A)
     i = int(np.argmax(w.real + 1e-12 * w.imag))
     lam = complex(w[i])
@@ -148,10 +165,10 @@ def first_lyapunov(scenario: Scenario, h: float = 2e-3) -> tuple[complex, comple
     p = U[:, int(np.argmin(np.abs(wl - lam.conjugate())))]
     p = p / np.vdot(p, q).conjugate()
     omega = lam.imag
-    B, C = _multilinear(f, h)
+    B, C = _multilinear(f, h, n)
     qb = q.conjugate()
     h11 = -np.linalg.solve(A, B(q, qb))
-    h20 = np.linalg.solve(2j * omega * np.eye(8) - A, B(q, q))
+    h20 = np.linalg.solve(2j * omega * np.eye(n) - A, B(q, q))
     c1 = 0.5 * np.vdot(p, C(q, q, qb) + B(qb, h20) + 2.0 * B(q, h11))
     return lam, complex(c1), q, float(c1.real / omega)
 
@@ -266,12 +283,20 @@ class HopfPoints(ResultView, list):  # type: ignore[misc]
 
 
 def _mode_amplitudes(scenario: Scenario, q: NDArray) -> dict[str, float]:
-    x = dict(zip(STATE_ORDER, q, strict=True))
+    """|2 q_k| per signal: offsets and headings of every ship, delta (unsaturated) and every
+    towline angle (linearised; a pair's ``gamma``, a chain's ``gamma1`` ...)."""
+    n = scenario.n_ships
+    order = STATE_ORDER if n == 2 else chain_state_order(n)
+    x = dict(zip(order, q, strict=True))
     k_psi, k_v, k_r, k_y = scenario.controller.resolved_gains(scenario.leading)
-    tow = scenario.towline
     delta = -(k_psi * x["psi1"] + k_v * x["v1"] + k_r * x["r1"] + k_y * x["y1"])
-    gamma = (x["y2"] - x["y1"] + tow.attachment_trailing * x["psi2"] + tow.attachment_leading * x["psi1"]) / tow.length
-    vals = {"y1": x["y1"], "y2": x["y2"], "psi1": x["psi1"], "psi2": x["psi2"], "delta": delta, "gamma": gamma}
+    vals = {f"y{k}": x[f"y{k}"] for k in range(1, n + 1)} | {f"psi{k}": x[f"psi{k}"] for k in range(1, n + 1)}
+    if n == 2:  # the pair's keys in the pair's order
+        vals = {"y1": x["y1"], "y2": x["y2"], "psi1": x["psi1"], "psi2": x["psi2"]}
+    vals["delta"] = delta
+    for j, (name, tow) in enumerate(zip(chain_towline_angle_names(n), scenario.towlines, strict=True), start=1):
+        vals[name] = (x[f"y{j + 1}"] - x[f"y{j}"] + tow.attachment_trailing * x[f"psi{j + 1}"]
+                      + tow.attachment_leading * x[f"psi{j}"]) / tow.length  # fmt: skip
     return {k: 2.0 * abs(v) for k, v in vals.items()}
 
 

@@ -10,11 +10,12 @@ from typing import Optional, Union
 import numpy as np
 from numpy.typing import NDArray
 
+from towfmu.names import chain_state_names, chain_towline_angle_names
 from towfmu.nonlinear.diagram import HopfDiagram
 from towfmu.nonlinear.motion import CYCLE_SIGNALS
 from towfmu.outdir import replacing, save_figure
 from towfmu.physics.units import NONDIMENSIONAL_UNITS, SIGNAL_KINDS, Units
-from towfmu.presentation.nonlinear import edge_row, hopf_row, signal_factor
+from towfmu.presentation.nonlinear import _line_text, edge_row, hopf_row, signal_factor
 
 #: The possible verdicts of :func:`classify_motion`.
 VERDICTS = ("decays", "limit cycle", "grows", "diverges", "undecided")
@@ -28,6 +29,41 @@ HOPF_CSV_COLUMNS = (
     "saturated_fraction", "first_saturation", "max_gamma_deg", "normal_form_A_y2", "normal_form_A_delta",
     "wall_time_s",
 )  # fmt: skip
+
+
+def chain_cycle_signals(n_ships: int) -> tuple[str, ...]:
+    """The signals whose amplitudes hopf.csv / hopf_edges.csv give: :data:`CYCLE_SIGNALS` for a
+    pair; a chain's y1..yN, psi1..psiN, delta, gamma1..gamma{N-1}."""
+    if n_ships == 2:
+        return CYCLE_SIGNALS
+    return (*chain_state_names(n_ships)[: 2 * n_ships], "delta", *chain_towline_angle_names(n_ships))
+
+
+def _chain_columns(columns: tuple[str, ...], n_ships: int) -> tuple[str, ...]:
+    """A pair's column list with the amplitude columns of every chain signal and y2 -> yN."""
+    if n_ships == 2:
+        return columns
+    last = f"y{n_ships}"
+    out: list[str] = []
+    for c in columns:
+        if c == "A_y1":
+            out += [f"A_{s}" for s in chain_cycle_signals(n_ships)]
+        elif c.startswith("A_"):
+            continue
+        else:
+            out.append(c.replace("y2", last))
+    return tuple(out)
+
+
+def hopf_csv_columns(n_ships: int = 2) -> tuple[str, ...]:
+    """hopf.csv's columns: :data:`HOPF_CSV_COLUMNS` for a pair; a chain's amplitudes of every
+    ship's offset and heading, delta and every towline angle, peak and normal form of yN."""
+    return _chain_columns(HOPF_CSV_COLUMNS, n_ships)
+
+
+def edge_csv_columns(n_ships: int = 2) -> tuple[str, ...]:
+    """hopf_edges.csv's columns (:data:`EDGE_CSV_COLUMNS` for a pair; a chain's as :func:`hopf_csv_columns`)."""
+    return _chain_columns(EDGE_CSV_COLUMNS, n_ships)
 
 
 def _f(x: Optional[float]) -> str:
@@ -46,9 +82,10 @@ def write_hopf_csv(diagram: HopfDiagram, path: Union[str, Path], units: Units = 
     path.parent.mkdir(parents=True, exist_ok=True)
     with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(HOPF_CSV_COLUMNS)
+        n = diagram.n_ships
+        w.writerow(hopf_csv_columns(n))
         for r in diagram.rows:
-            w.writerow([_cell(c) for c in hopf_row(diagram, r, CYCLE_SIGNALS, units)])
+            w.writerow([_cell(c) for c in hopf_row(diagram, r, chain_cycle_signals(n), units, f"y{n}")])
     return path
 
 
@@ -66,9 +103,10 @@ def write_edges_csv(diagram: HopfDiagram, path: Union[str, Path], units: Units =
     path.parent.mkdir(parents=True, exist_ok=True)
     with replacing(path, "w", newline="", encoding="utf-8") as fh:
         w = csv.writer(fh)
-        w.writerow(EDGE_CSV_COLUMNS)
+        n = diagram.n_ships
+        w.writerow(edge_csv_columns(n))
         for e in diagram.edges:
-            w.writerow([_cell(c) for c in edge_row(diagram, e, CYCLE_SIGNALS, units)])
+            w.writerow([_cell(c) for c in edge_row(diagram, e, chain_cycle_signals(n), units, f"y{n}")])
     return path
 
 
@@ -158,11 +196,11 @@ def plot_hopf(diagram: HopfDiagram, path: Union[str, Path], units: Units = NONDI
     axes[1].set_ylabel("amplitude of delta [rad]")
     axes[1].set_xlabel("control time constant TC [s]" if units.si else "control time constant TC")
     if units.si:
-        title = (f"{diagram.name}: T = {diagram.tension * units.factor('force'):g} N, l = {diagram.length * fl:g} m, "
+        title = (f"{diagram.name}: {_line_text(diagram)}T = {diagram.tension * units.factor('force'):g} N, l = {diagram.length * fl:g} m, "
                  f"xp1 = {diagram.xp1 * fl:g} m, xp2 = {diagram.xp2 * fl:g} m, rudder limit {diagram.rudder_limit:g} rad "
                  f"({diagram.engine}, step {diagram.step_size * ft:g} s)")  # fmt: skip
     else:
-        title = (f"{diagram.name}: T = {diagram.tension:g}, l = {diagram.length:g}, xp1 = {diagram.xp1:g}, "
+        title = (f"{diagram.name}: {_line_text(diagram)}T = {diagram.tension:g}, l = {diagram.length:g}, xp1 = {diagram.xp1:g}, "
                  f"xp2 = {diagram.xp2:g}, rudder limit {diagram.rudder_limit:g} rad "
                  f"({diagram.engine}, step {diagram.step_size:g})")  # fmt: skip
     fig.suptitle(title, fontsize=9)

@@ -159,6 +159,15 @@ def _amplitudes(amp: dict[str, float], keys: tuple[str, ...], units: Units) -> s
     return ", ".join(f"{k} {amp[k] * signal_factor(k, units):.3g}" for k in keys)
 
 
+def _normal_form_keys(amp: dict[str, float]) -> tuple[str, ...]:
+    """The normal form's amplitudes the text gives: the last ship's offset, the leader's, delta and
+    the towline angle(s) (a pair: y2, y1, delta, gamma)."""
+    if "gamma" in amp:
+        return ("y2", "y1", "delta", "gamma")
+    n = sum(1 for k in amp if k.startswith("y"))
+    return (f"y{n}", "y1", "delta", *(k for k in amp if k.startswith("gamma")))
+
+
 def limit_cycle_text(r: Any, units: Units = NONDIMENSIONAL_UNITS, perturbation: float = 0.01) -> str:
     """The report of ``towfmu limit-cycle SCENARIO``."""
     t = units.factor("time")
@@ -180,7 +189,7 @@ def limit_cycle_text(r: Any, units: Units = NONDIMENSIONAL_UNITS, perturbation: 
             side = "unstable" if r.hopf.l1 > 0 else "stable"
             lines.append(
                 f"  normal form: an {side} cycle at this TC, period {per * t:.5g}{_t(units)}, amplitudes "
-                f"{_amplitudes(amp, ('y2', 'y1', 'delta', 'gamma'), units)}"
+                f"{_amplitudes(amp, _normal_form_keys(amp), units)}"
             )
         else:
             lines.append("  normal form: no cycle at this TC (on the other side of TC_crit)")
@@ -237,6 +246,12 @@ def basin_edge_text(e: Any, units: Units = NONDIMENSIONAL_UNITS) -> str:
     )
 
 
+def _line_text(d: Any) -> str:
+    """A chain's "N ships, first line: " (the diagram's T, l, xp1, xp2 are its first line's)."""
+    n = getattr(d, "n_ships", 2)
+    return "" if n == 2 else f"{n} ships, first line: "
+
+
 def hopf_diagram_text(d: Any, units: Units = NONDIMENSIONAL_UNITS) -> str:
     """What a Hopf diagram shows, in a few lines (its table in the scenario's units)."""
     f = units.factor
@@ -245,7 +260,7 @@ def hopf_diagram_text(d: Any, units: Units = NONDIMENSIONAL_UNITS) -> str:
     unit_n = " N" if units.si else ""
     unit_m = " m" if units.si else ""
     lines = [
-        f"Hopf diagram of {d.name}: T = {d.tension * f('force'):g}{unit_n}, l = {d.length * fl:g}{unit_m}, "
+        f"Hopf diagram of {d.name}: {_line_text(d)}T = {d.tension * f('force'):g}{unit_n}, l = {d.length * fl:g}{unit_m}, "
         f"xp1 = {d.xp1 * fl:g}{unit_m}, xp2 = {d.xp2 * fl:g}{unit_m}, rudder limit {d.rudder_limit:g} rad; "
         f"{d.engine} step {d.step_size * t:g}{_t(units)}, runs up to t = {d.max_time * t:g}{_t(units)}; "
         f"{len(d.rows)} runs in {d.elapsed:.1f} s ({d.executor})"
@@ -253,7 +268,7 @@ def hopf_diagram_text(d: Any, units: Units = NONDIMENSIONAL_UNITS) -> str:
     hp = d.point()
     lines.append(hopf_point_text(hp, units) if hp is not None else "no Hopf point in TC found")
     head = "(TC [s], degree [1/s], y1(0), A, period and t_end in m, rad, s)" if units.si else ""
-    lines.append(f"{'TC':>8} {'degree':>10} {'y1(0)':>7}  {'verdict':<12} {'A(y2)':>9} {'A(delta)':>9} "
+    lines.append(f"{'TC':>8} {'degree':>10} {'y1(0)':>7}  {'verdict':<12} {f'A({d.signal})':>9} {'A(delta)':>9} "
                  f"{'max|delta|':>10} {'period':>8} {'sat':>4} {'t_end':>8} {head}".rstrip())  # fmt: skip
     for row in d.rows:
         v = row.verdict
@@ -283,8 +298,9 @@ def _x(x: Optional[float], f: float = 1.0) -> Optional[float]:
     return None if x is None or not math.isfinite(x) else x * f
 
 
-def hopf_row(d: Any, row: Any, signals: tuple[str, ...], units: Units = NONDIMENSIONAL_UNITS) -> list:
-    """One row of hopf.csv (towfmu.nonlinear.output.HOPF_CSV_COLUMNS) in the scenario's units."""
+def hopf_row(d: Any, row: Any, signals: tuple[str, ...], units: Units = NONDIMENSIONAL_UNITS, last: str = "y2") -> list:
+    """One row of hopf.csv (towfmu.nonlinear.output.hopf_csv_columns) in the scenario's units;
+    ``last`` the last ship's offset (peak and normal-form columns)."""
     t, r, fl = units.factor("time"), units.factor("rate"), units.factor("length")
     hp = d.point()
     v = row.verdict
@@ -293,22 +309,22 @@ def hopf_row(d: Any, row: Any, signals: tuple[str, ...], units: Units = NONDIMEN
     return [
         _x(row.tc, t), _x(row.start, fl), _x(row.degree, r), _x(2 * math.pi / row.frequency if row.frequency else None, t),
         v.verdict, v.settled, _x(v.stop_time, t), _x(v.divergence_time, t), _x(v.period, t), _x(v.change_per_period),
-        *(_x(a.get(k), signal_factor(k, units)) for k in signals), _x(v.peak.get("y2"), fl), _x(v.peak.get("delta")),
+        *(_x(a.get(k), signal_factor(k, units)) for k in signals), _x(v.peak.get(last), fl), _x(v.peak.get("delta")),
         "" if v.saturated is None else v.saturated,
         _x(v.saturated_fraction), _x(v.first_saturation, t),
         _x(math.degrees(v.max_gamma) if v.max_gamma is not None else None),
-        _x(nf[0]["y2"] if nf else None, fl), _x(nf[0]["delta"] if nf else None), _x(row.wall_time),
+        _x(nf[0][last] if nf else None, fl), _x(nf[0]["delta"] if nf else None), _x(row.wall_time),
     ]  # fmt: skip
 
 
-def edge_row(d: Any, e: Any, signals: tuple[str, ...], units: Units = NONDIMENSIONAL_UNITS) -> list:
-    """One row of hopf_edges.csv (towfmu.nonlinear.output.EDGE_CSV_COLUMNS) in the scenario's units."""
+def edge_row(d: Any, e: Any, signals: tuple[str, ...], units: Units = NONDIMENSIONAL_UNITS, last: str = "y2") -> list:
+    """One row of hopf_edges.csv (towfmu.nonlinear.output.edge_csv_columns) in the scenario's units."""
     t, r, fl = units.factor("time"), units.factor("rate"), units.factor("length")
     hp = d.point()
     nf = hp.cycle(e.eigenvalue) if hp is not None and e.eigenvalue else None
     return [
         _x(e.tc, t), _x(e.eigenvalue.real if e.eigenvalue else None, r), _x(e.inside, fl), _x(e.outside, fl), e.found,
         _x(e.cycle_period, t), _x(e.linger, t), *(_x(e.cycle_amplitudes.get(k), signal_factor(k, units)) for k in signals),
-        _x(nf[0]["y2"] if nf else None, fl), _x(nf[0]["delta"] if nf else None), _x(nf[1] if nf else None, t),
+        _x(nf[0][last] if nf else None, fl), _x(nf[0]["delta"] if nf else None), _x(nf[1] if nf else None, t),
         len(e.runs), _x(e.wall_time),
     ]  # fmt: skip
