@@ -59,17 +59,18 @@ def test_run_linearises_a_chain_either_way(fmu_dir, tmp_path, capsys, method: st
     assert "coupled verdict: stable" in capsys.readouterr().out
 
 
-@pytest.mark.parametrize("command", ["limit-cycle"])  # with --tc: the Hopf diagram (a chain's motion runs)
+@pytest.mark.parametrize("command", ["limit-cycle"])  # a pair's one-line override (--tc takes a chain)
 def test_pair_only_commands_refuse_a_chain_naming_themselves(tmp_path, capsys, command: str) -> None:
     from towfmu.cli.main import main as towfmu
 
     out = tmp_path / "x"
-    assert towfmu([command, "chain3", "--tc", "1:2:3", "--out", str(out)]) == 2
+    assert towfmu([command, "chain3", "--tc", "1:2:3", "--length", "2", "--out", str(out)]) == 2
     err = capsys.readouterr().err.strip()
     assert err == (
-        f"error: ships: a chain of 3 ships: towfmu {command} --tc (or a line override) supports a pair "
+        f"error: ships: a chain of 3 ships: towfmu {command} --tension/--length/--xp1/--xp2 supports a pair "
         "(2 ships) only for now"
     )
+    assert not out.exists()
 
 
 def test_api_on_a_chain(fmu_dir) -> None:
