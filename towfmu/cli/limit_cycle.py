@@ -1,4 +1,4 @@
-"""``python -m towfmu limit-cycle SCENARIO [--tc A:B:N] ...``: how the towing pair loses stability.
+"""``python -m towfmu limit-cycle SCENARIO [--tc A:B:N] ...``: how the towing pair (or chain) loses stability.
 
 Without ``--tc``: co-simulate the scenario (its own TC, T, l, xp and initial state) long enough to
 classify its motion (decays, limit cycle, grows, diverges; :func:`towfmu.nonlinear.limit_cycle`)
@@ -13,7 +13,10 @@ monolithic reference, and the unstable cycle the motion lingers on there) at tho
 (``DIR/hopf_edges.csv``).
 
 ``--tension``, ``--length``, ``--xp1``, ``--xp2`` and ``--rudder-limit`` override the scenario's
-(the name becomes e.g. ``unstable_l4_xp1-0_xp2-0.25``).
+(the name becomes e.g. ``unstable_l4_xp1-0_xp2-0.25``); the first four are a pair's (one line) and
+refuse a chain. A chain (N ships) takes the rest, ``--tc`` too: its Hopf points from the chain's
+closed form, the normal form on its monolithic equations, hopf.csv with every ship's and line's
+amplitudes (``--starts``: the leader's offset; the default large start is half the first line).
 
 Every value is in the scenario's units (for an SI scenario: ``--tension`` in N, ``--length``,
 ``--xp1``, ``--xp2``, ``--starts`` in m, ``--tc``, ``--edges``, ``--stop-time``, ``--step-size`` in
@@ -147,7 +150,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--step-size", metavar="H", default=None,
                    help=f"communication step, in the scenario's time unit (s for SI; default {DEFAULT_STEP:g} L/U)")  # fmt: skip
     p.add_argument("--starts", metavar="A,B", default=None,
-                   help="--tc: initial offsets y1(0) [ship lengths, m for SI] (default 0.01 L and 0.5 l)")  # fmt: skip
+                   help="--tc: initial offsets y1(0) [ship lengths, m for SI] (default 0.01 L and 0.5 l, a chain's first line)")  # fmt: skip
     p.add_argument("--edges", metavar="TC,...", default=None,
                    help="--tc: also find the basin edge (largest y1(0) that returns) at these TC "
                    "(bisection with the monolithic reference, ~10-45 s each)")  # fmt: skip
