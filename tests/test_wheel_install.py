@@ -18,6 +18,7 @@ from pathlib import Path
 import pytest
 
 from towfmu._version import __version__
+from towfmu.fmu.catalog import FMUS
 
 ROOT = Path(__file__).resolve().parents[1]
 STOP = "20"
@@ -112,10 +113,10 @@ def test_build_and_run_by_name_give_the_checkout_results(installed, checkout):
     assert _ok(_towfmu(installed, "--version")).stdout.strip() == f"towfmu {__version__}"
     built = _ok(_towfmu(installed, "build")).stdout
     fmus = cache / "towfmu" / "fmus" / __version__  # the XDG rule, with $XDG_CACHE_HOME set
-    for name in ("TrailingHull", "LeadingHull", "Towline", "Controller"):
+    for name in FMUS:  # every FMU of the catalogue (the hulls, the middle hull of a chain, towline, controller)
         assert (fmus / f"{name}.fmu").is_file() and f"built   {name:<13} {fmus / name}.fmu" in built
     assert (fmus / "unstable.ssp").is_file()
-    assert "0 built, 4 up to date" in _ok(_towfmu(installed, "build")).stdout
+    assert f"0 built, {len(FMUS)} up to date" in _ok(_towfmu(installed, "build")).stdout
 
     run = _ok(_towfmu(installed, "run", "unstable", "--stop-time", STOP, "--out", "by_name"))
     assert "unstable" in run.stdout and (work / "by_name" / "offsets.png").is_file()
