@@ -154,22 +154,11 @@ def chain_stability_report(
 ) -> ChainStabilityReport:
     """Linearise a chain by `method` ("cosim", "analytic" or "both") and judge it; the co-simulation
     is `system` (default :func:`towfmu.system.towing_chain`)."""
-    from towfmu.linear.stability import LINEARIZE_CHOICES
+    from towfmu.linear.stability import linearise_by
+    from towfmu.system import towing_chain
 
-    if method not in LINEARIZE_CHOICES:
-        raise ValueError(f"--linearize must be one of {', '.join(LINEARIZE_CHOICES)}, not {method!r}")
-    A = chain_analytic_jacobian(scenario) if method in ("analytic", "both") else None
-    extraction = None
-    if method in ("cosim", "both"):
-        from towfmu.linear.extract import Linearizer
-        from towfmu.system import towing_chain
-
-        with Linearizer(system or towing_chain(scenario), fmu_dir) as lin:
-            extraction = lin.linearize()
-        J = extraction.jacobian
-    else:
-        J = A
-    diff = float(np.max(np.abs(J - A))) if method == "both" else None
+    A, extraction, J, diff = linearise_by(method, chain_analytic_jacobian, lambda: system or towing_chain(scenario),
+                                          scenario, fmu_dir)  # fmt: skip
     classical = chain_classical_criteria(scenario.ships, *chain_line_arrays(scenario))
     return ChainStabilityReport(
         scenario.name,

@@ -147,6 +147,26 @@ def analytic_jacobian(scenario: Scenario) -> np.ndarray:
     )
 
 
+def linearise_by(method: str, analytic: Any, make_system: Any, scenario: Scenario, fmu_dir: Optional[Path]):
+    """The Jacobians of ``method`` (one of LINEARIZE_CHOICES), for a pair's or a chain's report:
+    (closed form ``analytic(scenario)`` or None, the co-simulation extraction of ``make_system()`` or
+    None, the Jacobian the verdict uses, the largest difference of the two for "both" or None)."""
+    if method not in LINEARIZE_CHOICES:
+        raise ValueError(f"--linearize must be one of {', '.join(LINEARIZE_CHOICES)}, not {method!r}")
+    A = analytic(scenario) if method in ("analytic", "both") else None
+    extraction = None
+    if method in ("cosim", "both"):
+        from towfmu.linear.extract import Linearizer
+
+        with Linearizer(make_system(), fmu_dir) as lin:
+            extraction = lin.linearize()
+        J = extraction.jacobian
+    else:
+        J = A
+    diff = float(np.max(np.abs(J - A))) if method == "both" else None
+    return A, extraction, J, diff
+
+
 def stability_report(
     scenario: Scenario, method: str = "both", fmu_dir: Optional[Path] = None, system=None
 ) -> StabilityReport:
@@ -154,22 +174,11 @@ def stability_report(
     co-simulation is `system` (default towing_pair(scenario)). The margins
     (:mod:`towfmu.nonlinear.margins`) and sensitivities (:mod:`towfmu.studies.sensitivity`) live
     in higher layers: :func:`towfmu.api.stability_report` and ``towfmu run`` attach them."""
-    if method not in LINEARIZE_CHOICES:
-        raise ValueError(f"--linearize must be one of {', '.join(LINEARIZE_CHOICES)}, not {method!r}")
-    A = analytic_jacobian(scenario) if method in ("analytic", "both") else None
-    extraction = None
-    if method in ("cosim", "both"):
-        from towfmu.linear.extract import Linearizer
-        from towfmu.system import towing_pair
+    from towfmu.system import towing_pair
 
-        with Linearizer(system or towing_pair(scenario), fmu_dir) as lin:
-            extraction = lin.linearize()
-        J = extraction.jacobian
-        analysis = extraction.analysis
-    else:
-        J = A
-        analysis = eigen_analysis(A)
-    diff = float(np.max(np.abs(J - A))) if method == "both" else None
+    A, extraction, J, diff = linearise_by(method, analytic_jacobian, lambda: system or towing_pair(scenario),
+                                          scenario, fmu_dir)  # fmt: skip
+    analysis = extraction.analysis if extraction is not None else eigen_analysis(A)
     tow = scenario.towline
     classical = classical_criteria(scenario.trailing, tow.tension, tow.length, tow.attachment_trailing)
     return StabilityReport(
